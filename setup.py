@@ -31,7 +31,8 @@ setup(
         'matplotlib>=3.8',
         'PyYAML>=6.0',
         'numba>=0.60',
-        'rosbags>=0.10.4',
+        'rosbags>=0.11.9',          # bag.mcap and bag.mcap_chunks use its MCAP internals
+        'ruamel.yaml.clib>=0.2.8',  # rosbags' metadata.yaml through the C loader (faster)
         'tqdm>=4.66',
         'dask[distributed]>=2024.1',
         'threadpoolctl>=3.1',
@@ -40,6 +41,7 @@ setup(
         'test': [
             'pytest>=8.0',
             'hypothesis>=6.100',
+            'mcap>=1.1',                # Foxglove's reader checks the result bags
             'ruff>=0.5',
         ],
     },

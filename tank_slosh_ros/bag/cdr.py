@@ -21,9 +21,11 @@ from __future__ import annotations
 import struct
 from collections.abc import Sequence
 
+import numpy as np
+
 __all__ = ['DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
-           'encode_float64', 'read_float64', 'read_imu', 'read_odometry_speed',
-           'read_twist_stamped_speed', 'read_wrench_stamped']
+           'encode_float64', 'encode_float64_many', 'read_float64', 'read_imu',
+           'read_odometry_speed', 'read_twist_stamped_speed', 'read_wrench_stamped']
 
 _LE_HEADER = b'\x00\x01\x00\x00'
 _HEADERS = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -167,6 +169,18 @@ def encode_float64(value: float) -> bytes:
     return _LE_HEADER + _struct('<d').pack(value)
 
 
+_FLOAT64 = np.dtype({'names': ['head', 'data'], 'formats': [('u1', 4), '<f8'],
+                     'offsets': [0, _OFFSET], 'itemsize': _OFFSET + 8})
+
+
+def encode_float64_many(values: np.ndarray) -> np.ndarray:
+    """``encode_float64`` of each value: ``(n, 12)`` uint8, row ``i`` the bytes of value ``i``."""
+    out = np.zeros(len(values), dtype=_FLOAT64)
+    out['head'] = np.frombuffer(_LE_HEADER, dtype=np.uint8)
+    out['data'] = values
+    return out.view(np.uint8).reshape(len(values), _FLOAT64.itemsize)
+
+
 class WrenchEncoder:
     """``geometry_msgs/WrenchStamped`` of one frame as little-endian CDR.
 
@@ -180,6 +194,10 @@ class WrenchEncoder:
         pad = _align(after, 8) - after
         self._struct = struct.Struct(f'<4siII{len(text)}s{pad}x6d')
         self._text = text
+        self._dtype = np.dtype({   # the same layout for encode_many
+            'names': ['head', 'sec', 'nanosec', 'length', 'text', 'values'],
+            'formats': [('u1', 4), '<i4', '<u4', '<u4', ('u1', len(text)), ('<f8', 6)],
+            'offsets': [0, 4, 8, 12, 16, after + pad], 'itemsize': self._struct.size})
 
     def encode(self, stamp_ns: int, force: Sequence[float], torque: Sequence[float]) -> bytes:
         """The message at ``stamp_ns`` (ns) with ``force`` (N) and ``torque`` (N·m)."""
@@ -187,6 +205,23 @@ class WrenchEncoder:
         return self._struct.pack(_LE_HEADER, sec, nanosec, len(self._text), self._text,
                                  float(force[0]), float(force[1]), float(force[2]),
                                  float(torque[0]), float(torque[1]), float(torque[2]))
+
+    def encode_many(self, stamp_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """``encode`` of each row, as ``(n, size)`` uint8.
+
+        Args:
+            stamp_ns: ``(n,)`` int64 stamps, ns.
+            values: ``(n, 6)`` force (N) and torque (N·m).
+        """
+        n = len(stamp_ns)
+        out = np.zeros(n, dtype=self._dtype)
+        out['head'] = np.frombuffer(_LE_HEADER, dtype=np.uint8)
+        out['sec'], out['nanosec'] = np.divmod(np.asarray(stamp_ns, dtype=np.int64),
+                                               1_000_000_000)
+        out['length'] = len(self._text)
+        out['text'] = np.frombuffer(self._text, dtype=np.uint8)
+        out['values'] = values
+        return out.view(np.uint8).reshape(n, self._dtype.itemsize)
 
 
 DiagnosticStatusFields = tuple[int, str, str, str, Sequence[tuple[str, str]]]

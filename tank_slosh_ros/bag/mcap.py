@@ -10,6 +10,11 @@ record, op ``0x05``: channel id ``uint16``, sequence ``uint32``, log time and pu
 a chunk and its message indexes the same way (https://mcap.dev/spec#chunk-op0x06).  The file
 is byte-for-byte what ``rosbags.rosbag2.Writer`` writes; ``test/test_bag_cdr.py`` checks
 that, so an upgrade of rosbags that changes its internals shows up there.
+
+``copy_chunk`` writes a block of ready message records as one chunk: the chunks of an MCAP
+input bag (``mcap_chunks``) and the outputs encoded a block at a time.  Chunks then overlap
+in time, which MCAP readers order by the chunk indexes (``test/test_bag_mcap.py`` reads such
+files with Foxglove's ``mcap`` library, CRCs checked).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from io import BytesIO
 from types import MappingProxyType
 from typing import TYPE_CHECKING, ClassVar
 
+import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
@@ -30,6 +36,8 @@ if TYPE_CHECKING:
     from collections.abc import Callable, Mapping, Sequence
 
     from rosbags.interfaces import Connection
+
+    from tank_slosh_ros.bag.mcap_chunks import Chunk
 
 __all__ = ['ResultWriter']
 
@@ -104,18 +112,51 @@ class _McapStorage(McapWriter):
         chunk.message_start_time, chunk.message_end_time = start, end
 
     def close_chunk(self) -> None:
-        """Write the open chunk and its message indexes; keep its chunk index (as rosbags).
-
-        MCAP records "Chunk" (op ``0x06``), "Message Index" (``0x07``, one per channel, in the
-        order of the channels' first messages) and the pending "Chunk Index" (``0x08``).
-        """
+        """Write the open chunk and its message indexes; keep its chunk index (as rosbags)."""
         chunk = self.chunk
-        start, end = chunk.message_start_time, chunk.message_end_time
+        self._emit(chunk.bio.getvalue(), chunk.message_start_time, chunk.message_end_time,
+                   [(cid, len(msgs), struct.pack(f'<{2 * len(msgs)}Q',
+                                                 *itertools.chain.from_iterable(msgs)))
+                    for cid, msgs in chunk.msgs.items()])
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+    def copy_chunk(self, chunk: Chunk) -> None:
+        """Write the message records of another file's chunk as one chunk of this file.
+
+        The records are taken as they are (sequence numbers and publish times included), so
+        their channel ids must be this file's (``Chunk.with_channels``).  The open chunk stays
+        open: MCAP readers order the messages of chunks that overlap in time by the chunk
+        indexes.  Schema and Channel records waiting in it with no message yet are written
+        before the copy, outside any chunk, so that they precede every message of theirs.
+        """
+        if not len(chunk):
+            return
+        pending = self.chunk
+        if pending.msgs:
+            self.close_chunk()
+        elif pending.bio.tell():
+            self.bio.write(pending.bio.getvalue())
+            self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+        entries = np.empty(len(chunk), dtype=[('log_time', '<u8'), ('offset', '<u8')])
+        entries['log_time'], entries['offset'] = chunk.log_time, chunk.offset
+        indexes = []
+        for cid, n in chunk.counts().items():
+            mine = entries[chunk.channel == cid]
+            indexes.append((cid, n, mine.tobytes()))
+        self._emit(chunk.body, int(chunk.log_time.min()), int(chunk.log_time.max()), indexes)
+
+    def _emit(self, body: bytes, start: int, end: int,
+              indexes: Sequence[tuple[int, int, bytes]]) -> None:
+        """Write a chunk of the message records ``body`` and its message indexes.
+
+        MCAP records "Chunk" (op ``0x06``), "Message Index" (``0x07``, one per channel:
+        ``(channel id, message count, packed (log time, offset) pairs)`` of ``indexes``, in
+        their order) and the pending "Chunk Index" (``0x08``), as rosbags' ``close_chunk``.
+        """
         self.message_start_time = min(self.message_start_time, start)
         self.message_end_time = max(self.message_end_time, end)
-        for cid, msgs in chunk.msgs.items():
-            self.channel_stats[cid] += len(msgs)
-        body = chunk.bio.getvalue()
+        for cid, n, _ in indexes:
+            self.channel_stats[cid] += n
         compressed = self.compressor(body)
         kind = self.compression.encode()
         record = b''.join((_CHUNK.pack(start, end, len(body), 0, len(kind)), kind,
@@ -126,11 +167,11 @@ class _McapStorage(McapWriter):
         out.write(record)
         chunk_end = out.tell()
         offsets = []
-        for cid, msgs in chunk.msgs.items():
+        for cid, _, packed in indexes:
             offsets.append((cid, out.tell()))
-            out.write(_RECORD.pack(0x07, 2 + 4 + 16 * len(msgs)))
-            out.write(_INDEX_HEAD.pack(cid, 16 * len(msgs)))
-            out.write(struct.pack(f'<{2 * len(msgs)}Q', *itertools.chain.from_iterable(msgs)))
+            out.write(_RECORD.pack(0x07, 2 + 4 + len(packed)))
+            out.write(_INDEX_HEAD.pack(cid, len(packed)))
+            out.write(packed)
         index = BytesIO()
         index.write(_CHUNK_INDEX.pack(start, end, chunk_start, chunk_end - chunk_start,
                                       10 * len(offsets)))
@@ -140,7 +181,6 @@ class _McapStorage(McapWriter):
         index.write(_U32.pack(len(kind)) + kind)
         index.write(_SIZES.pack(len(compressed), len(body)))
         self.chunks.append(index)
-        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
 
 class ResultWriter(Writer):
@@ -166,6 +206,24 @@ class ResultWriter(Writer):
         if type(storage) is not _McapStorage or self.compression_mode == CompressionMode.MESSAGE:
             return functools.partial(self.write, connection)
         return functools.partial(storage.write, connection)
+
+    def copy_chunk(self, chunk: Chunk) -> None:
+        """Write another MCAP file's chunk, renumbered to this writer's channel ids.
+
+        See ``_McapStorage.copy_chunk``.
+
+        Raises:
+            WriterError: The bag is not open, not an MCAP bag without per-message
+                compression, or a channel id is not one of this writer's connections.
+        """
+        storage = self.storage
+        if type(storage) is not _McapStorage or self.compression_mode == CompressionMode.MESSAGE:
+            raise WriterError('Chunks are copied only into an open MCAP bag without '
+                              'per-message compression.')
+        unknown = set(chunk.counts()) - {c.id for c in self.connections}
+        if unknown:
+            raise WriterError(f'Tried to write to unknown connection ids {sorted(unknown)}.')
+        storage.copy_chunk(chunk)
 
     def write_many(self, items: Sequence[tuple[Connection, int, bytes | memoryview]]) -> None:
         """Write each ``(connection, log time ns, data)`` in turn, as ``writer_for``'s ``put``.

@@ -15,13 +15,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tank_slosh_ros.bag import topics
-from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_diagnostic_array, encode_float64
+from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_diagnostic_array, encode_float64_many
+from tank_slosh_ros.bag.mcap_chunks import message_records
 from tank_slosh_ros.bag.messages import rollover_fields
 from tank_slosh_ros.bag.typestore import BagError, shared_typestore
 from tank_slosh_ros.config import Config
 from tank_slosh_ros.estimator.types import Level
 
 if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from tank_slosh_ros.bag.mcap_chunks import Chunk
     from tank_slosh_ros.bag.reader import InputBag
     from tank_slosh_ros.bag.replay import ReplayResult
 
@@ -36,6 +40,12 @@ _COPY_BATCH = 4096
 """Copied messages held before they are written..."""
 _COPY_BATCH_BYTES = 8 * 2**20
 """... or bytes of them (camera images)."""
+_OUTPUT_BATCH = 8192
+"""Estimates whose output messages are encoded and written at once."""
+_CHUNK_BYTES = 2**20
+"""Chunk size of the outputs (rosbags' writer closes a chunk beyond this)."""
+_MESSAGE_RECORD = 1 + 8 + 2 + 4 + 8 + 8
+"""Bytes of an MCAP Message record before its data."""
 
 
 class ResultBag:
@@ -68,6 +78,8 @@ class ResultBag:
         self._pending: list[tuple[Any, int, Any]] = []   # copies not yet written
         self._pending_bytes = 0
         self._out: dict[str, Any] = {}       # output topic -> put(log ns, data)
+        self._ids: dict[str, int] = {}       # output topic -> channel id
+        self._estimates: list[tuple] = []    # outputs not yet written
         self.skipped: dict[str, int] = {}
 
     def __enter__(self) -> ResultBag:
@@ -98,17 +110,20 @@ class ResultBag:
                 continue
             added[key] = self._map[conn.id] = new
         for name, msgtype in OUTPUT_TOPICS.items():
-            self._out[name] = w.writer_for(w.add_connection(name, msgtype, typestore=self._store))
+            conn = w.add_connection(name, msgtype, typestore=self._store)
+            self._out[name] = w.writer_for(conn)
+            self._ids[name] = conn.id
         return self
 
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         if exc_type is None:
             self._flush()
+            self._write_outputs()
             self._writer.close()
         else:
             self._writer.abort()   # the temporary output folder is removed by the caller
 
-    def copy(self, conn: Any, log_ns: int, raw: bytes) -> None:
+    def message(self, conn: Any, log_ns: int, raw: bytes) -> None:
         """Copy one input message as it is (converted to CDR if it comes from a ROS 1 bag).
 
         Copies are written in batches (``ResultWriter.write_many``), in the order given.
@@ -124,6 +139,24 @@ class ResultBag:
         if len(self._pending) >= _COPY_BATCH or self._pending_bytes >= _COPY_BATCH_BYTES:
             self._flush()
 
+    def chunk(self, chunk: Chunk, connections: Mapping[int, Any]) -> None:
+        """Copy the messages of one chunk of an MCAP input bag as a chunk of the result bag.
+
+        Args:
+            chunk: The chunk (``mcap_chunks.Chunk``).
+            connections: The input bag's connection of each channel id in it.
+        """
+        self._flush()
+        ids = {}
+        for cid, n in chunk.counts().items():
+            conn = connections.get(cid)
+            out = self._map.get(conn.id) if conn is not None else None
+            if out is not None:
+                ids[cid] = out.id
+            elif conn is not None and conn.topic in self.skipped:
+                self.skipped[conn.topic] += n
+        self._writer.copy_chunk(chunk.with_channels(ids))
+
     def _flush(self) -> None:
         if self._pending:
             self._writer.write_many(self._pending)
@@ -132,17 +165,38 @@ class ResultBag:
     def write_output(self, out: Any, log_ns: int, stamp_ns: int) -> None:
         """``/slosh/wrench``, ``/rollover/ltr``, ``/rollover/ttr`` of one estimate.
 
+        Kept and written ``_OUTPUT_BATCH`` estimates at a time, as chunks of their own
+        (``_write_outputs``).
+
         Args:
             out: The estimate.
             log_ns: Log time, ns (the IMU message's).
             stamp_ns: Header stamp, ns (the IMU message's, exact).
         """
-        if self._pending:
-            self._flush()
-        put = self._out
-        put[topics.OUT_WRENCH](log_ns, self._wrench.encode(stamp_ns, out.force, out.moment))
-        put[topics.OUT_LTR](log_ns, encode_float64(out.ltr))
-        put[topics.OUT_TTR](log_ns, encode_float64(out.ttr))
+        f, m = out.force, out.moment
+        self._estimates.append((log_ns, stamp_ns, f[0], f[1], f[2], m[0], m[1], m[2],
+                                out.ltr, out.ttr))
+        if len(self._estimates) >= _OUTPUT_BATCH:
+            self._write_outputs()
+
+    def _write_outputs(self) -> None:
+        """The kept estimates' three messages each, row after row, in chunks of ~1 MiB."""
+        rows = self._estimates
+        if not rows:
+            return
+        self._estimates = []
+        ns = np.array([r[:2] for r in rows], dtype=np.int64)
+        values = np.array([r[2:] for r in rows], dtype=float)
+        ids = self._ids
+        messages = [(ids[topics.OUT_WRENCH], self._wrench.encode_many(ns[:, 1], values[:, :6])),
+                    (ids[topics.OUT_LTR], encode_float64_many(values[:, 6])),
+                    (ids[topics.OUT_TTR], encode_float64_many(values[:, 7]))]
+        row_size = sum(_MESSAGE_RECORD + data.shape[1] for _, data in messages)
+        step = max(1, _CHUNK_BYTES // row_size)
+        for start in range(0, len(rows), step):
+            part = slice(start, start + step)
+            self._writer.copy_chunk(message_records(
+                ns[part, 0], [(cid, data[part]) for cid, data in messages]))
 
     def write_status(self, out: Any, log_ns: int, stamp_ns: int) -> None:
         """``/rollover/status`` of a level change (log time and stamp in ns)."""

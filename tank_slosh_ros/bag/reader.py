@@ -18,17 +18,23 @@ import sqlite3
 import struct
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+import numpy as np
 
 from tank_slosh_ros.bag import topics
 from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.estimator.types import ImuSample
 
 if TYPE_CHECKING:
+    from collections.abc import Mapping
+
     from rosbags.interfaces import Connection
     from rosbags.typesys.store import Typestore
 
-__all__ = ['BAG_SUFFIXES', 'Event', 'InputBag', 'bag_name', 'find_bags', 'is_bag',
+    from tank_slosh_ros.bag.mcap_chunks import Chunk, IndexedMcap
+
+__all__ = ['BAG_SUFFIXES', 'Copy', 'Event', 'InputBag', 'bag_name', 'find_bags', 'is_bag',
            'read_errors']
 
 BAG_SUFFIXES = ('.bag', '.mcap', '.db3')
@@ -56,6 +62,16 @@ class Event(NamedTuple):
     value: Any
     log_ns: int
     stamp_ns: int
+
+
+class Copy(Protocol):
+    """What takes every message of a bag as ``InputBag.events`` reads it (a result bag)."""
+
+    def message(self, conn: Connection, log_ns: int, raw: bytes) -> None:
+        """One message: its connection, log time (ns) and serialised data."""
+
+    def chunk(self, chunk: Chunk, connections: Mapping[int, Connection]) -> None:
+        """One chunk of an indexed MCAP bag, with the connection of each channel id."""
 
 
 def read_errors() -> tuple[type[BaseException], ...]:
@@ -221,8 +237,7 @@ class InputBag:
         if not self.counts.get('imu'):
             raise BagError(f'no messages on the IMU topic {wanted["imu"]}')
 
-    def events(self, copy: Callable[[Connection, int, bytes], None] | None = None
-               ) -> tuple[list[Event], dict[str, int]]:
+    def events(self, copy: Copy | None = None) -> tuple[list[Event], dict[str, int]]:
         """The decoded inputs in stamp order, and counts of unusable inputs per role.
 
         One pass over the bag.  A message whose values cannot be used (a non-finite angle,
@@ -230,30 +245,39 @@ class InputBag:
         deserialised at all is an error of the bag.
 
         Args:
-            copy: Called with every message of the bag ``(connection, log time ns, raw)``
-                in log order (to copy it into a result bag); ``None`` reads only the inputs.
+            copy: Given every message of the bag (to copy it into a result bag): an indexed
+                MCAP bag a chunk at a time (``mcap_chunks``), any other in log order one
+                message at a time; ``None`` reads only the inputs.
 
         Raises:
             BagError: The bag is corrupt, truncated or a message undecodable.
         """
+        from tank_slosh_ros.bag import mcap_chunks
+
         out: list[Event] = []
         bad = {'imu': 0, 'steering': 0, 'speed': 0, 'fill': 0}
         decoders = self._decoders()
         decode = {cid: decoders[role] for cid, role in self.roles.items()}
         roles = self.roles
-        conns = () if copy is not None else [c for c in self._reader.connections
-                                             if c.id in roles]
-        readers = self._reader.readers    # one bag: its reader directly, no merge of one
-        source = readers[0] if len(readers) == 1 else self._reader
         seq = 0
         append = out.append
         try:
+            indexed = mcap_chunks.indexed_mcap(self._reader)
+            if indexed is not None:
+                source: Any = self._chunk_inputs(indexed, copy)
+                copy = None
+            else:
+                conns = () if copy is not None else [c for c in self._reader.connections
+                                                     if c.id in roles]
+                readers = self._reader.readers    # one bag: its reader directly, not a merge
+                source = (readers[0] if len(readers) == 1 else self._reader).messages(
+                    connections=conns)
             # One loop over the reader's own generator: a wrapping generator per message
             # costs more than the decoding of a Float64.  The reader's errors (corrupt or
             # truncated data) become BagError here; the decoders raise BagError themselves.
-            for conn, ns, raw in source.messages(connections=conns):
+            for conn, ns, raw in source:
                 if copy is not None:
-                    copy(conn, ns, raw)
+                    copy.message(conn, ns, raw)
                 fn = decode.get(conn.id)
                 if fn is None:
                     continue
@@ -267,6 +291,30 @@ class InputBag:
             raise BagError(f'cannot read: {_text(exc)}') from None
         out.sort(key=_order)
         return out, bad
+
+    def _chunk_inputs(self, indexed: IndexedMcap, copy: Copy | None
+                      ) -> list[tuple[Connection, int, bytes]]:
+        """The inputs of an indexed MCAP bag in rosbags' log order; each chunk to ``copy``.
+
+        rosbags yields a chunk's messages sorted by log time (stably) and merges the chunks
+        by ``(log time, chunk position in the file)``; the same key orders them here.
+        """
+        conns = indexed.connections
+        wanted = np.array([cid for cid, c in conns.items() if c.id in self.roles],
+                          dtype=np.int64)
+        found: list[tuple[int, int, int, Connection, bytes]] = []
+        for chunk in indexed.chunks():
+            if copy is not None:
+                copy.chunk(chunk, conns)
+            at = np.flatnonzero(np.isin(chunk.channel, wanted))
+            at = at[np.argsort(chunk.log_time[at], kind='stable')]
+            where = chunk.file_offset
+            data = chunk.data
+            found.extend((ns, where, rank, conns[cid], data(i)) for rank, (i, ns, cid) in
+                         enumerate(zip(at.tolist(), chunk.log_time[at].tolist(),
+                                       chunk.channel[at].tolist(), strict=True)))
+        found.sort(key=_log_order)
+        return [(conn, ns, raw) for ns, _, _, conn, raw in found]
 
     def has_standard_layout(self, msgtype: str) -> bool:
         """Whether ``cdr``'s fixed layouts read ``msgtype`` of this bag (ROS 2, Jazzy's type).
@@ -400,6 +448,10 @@ class InputBag:
         except read_errors() as exc:
             raise BagError(f'cannot convert a {conn.msgtype} on {conn.topic} to CDR: '
                            f'{_text(exc)}') from None
+
+
+def _log_order(message: tuple) -> tuple[int, int, int]:
+    return message[0], message[1], message[2]
 
 
 def _order(event: Event) -> tuple[float, int, int]:

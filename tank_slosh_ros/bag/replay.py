@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from tank_slosh_ros.bag import topics
-from tank_slosh_ros.bag.reader import FILL, IMU, SPEED, STEERING, InputBag, bag_name
+from tank_slosh_ros.bag.reader import FILL, IMU, SPEED, STEERING, Copy, InputBag, bag_name
 from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.config import Config
 from tank_slosh_ros.errors import TankSloshError
@@ -110,8 +110,8 @@ class ReplayResult:
 def run_estimator(config: Config, bag: InputBag, *,
                   on_output: Callable[[Any, int, int], None] | None = None,
                   on_status: Callable[[Any, int, int], None] | None = None,
-                  copy: Callable[[Any, int, bytes], None] | None = None,
-                  progress: bool = False, estimator: Any = None) -> ReplayResult:
+                  copy: Copy | None = None, progress: bool = False,
+                  estimator: Any = None) -> ReplayResult:
     """Feed the bag's inputs to an estimator (a new ``Estimator`` by default) in stamp order.
 
     Args:
@@ -121,7 +121,7 @@ def run_estimator(config: Config, bag: InputBag, *,
             message's log time and its exact header stamp (ns).
         on_status: Called the same way with each output whose level changed (a STALE
             change from the status clock: log time and stamp are the tick's).
-        copy: Called with every message of the bag (``reader.InputBag.events``).
+        copy: Given every message of the bag (``reader.InputBag.events``).
         progress: Show a tqdm bar over the inputs.
         estimator: The estimator to feed, with the ``Estimator`` interface and no history;
             default: a new ``Estimator(config)``.
@@ -162,7 +162,7 @@ def _collection_paused() -> Iterator[None]:
 def _run(estimator: Any, config: Config, bag: InputBag, *,
          on_output: Callable[[Any, int, int], None] | None,
          on_status: Callable[[Any, int, int], None] | None,
-         copy: Callable[[Any, int, bytes], None] | None, progress: bool) -> ReplayResult:
+         copy: Copy | None, progress: bool) -> ReplayResult:
     """``run_estimator``'s loop, with the estimator made."""
     events, bad = bag.events(copy)
     period = 1.0 / float(config.params.get('node.status_rate', 10.0))
@@ -332,7 +332,7 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
         with InputBag(path, typestore=store, inputs=options.inputs) as bag:
             with outputs.ResultBag(tmp / f'{name}_result', bag, config) as result:
                 replay = run_estimator(config, bag, on_output=result.write_output,
-                                       on_status=result.write_status, copy=result.copy,
+                                       on_status=result.write_status, copy=result,
                                        progress=options.progress, estimator=estimator)
             replay.skipped = dict(result.skipped)
         outputs.write_products(tmp, replay, config, table_format=options.table_format,

@@ -33,17 +33,22 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tank_slosh_ros.bag import topics
 from tank_slosh_ros.bag.outputs import json_safe, level_segments, write_json
-from tank_slosh_ros.bag.reader import InputBag, bag_name
+from tank_slosh_ros.bag.reader import Copy, InputBag, bag_name
 from tank_slosh_ros.bag.replay import ReplayResult, run_estimator, staged_output
 from tank_slosh_ros.bag.typestore import BagError, load_typestore, shared_typestore
 from tank_slosh_ros.config import Config
 from tank_slosh_ros.estimator.types import Level
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from tank_slosh_ros.bag.mcap_chunks import Chunk
 
 __all__ = ['METRICS', 'Condition', 'Truth', 'ValidateOptions', 'compute_metrics',
            'parse_condition', 'validate_bag']
@@ -128,34 +133,54 @@ class Truth:
     wrench: list[tuple[int, tuple[float, ...]]] = field(default_factory=list)
     lifts: list[tuple[int, str]] = field(default_factory=list)
 
-    def collector(self, bag: InputBag) -> Callable[[Any, int, bytes], None]:
-        """A ``copy`` callback for ``InputBag.events`` that decodes the truth topics."""
+    def collector(self, bag: InputBag) -> Copy:
+        """A ``copy`` for ``InputBag.events`` that decodes the truth topics."""
+        return _TruthCollector(self, bag)
+
+
+class _TruthCollector:
+    """``reader.Copy`` filling a ``Truth`` from the truth topics of the messages it is given."""
+
+    def __init__(self, truth: Truth, bag: InputBag) -> None:
+        self._truth, self._bag = truth, bag
+        self._scalars = {topics.TRUTH_LTR: truth.ltr, topics.TRUTH_ROLL: truth.roll,
+                         topics.TRUTH_LATERAL_ACCELERATION: truth.lateral_acceleration}
+        self._fast_float = bag.has_standard_layout(topics.FLOAT64)
+        self._fast_wrench = bag.has_standard_layout(topics.WRENCH_STAMPED)
+        self._wanted = {*self._scalars, topics.TRUTH_SLOSH_WRENCH, topics.TRUTH_WHEEL_LIFT}
+
+    def chunk(self, chunk: Chunk, connections: Mapping[int, Any]) -> None:
+        """The truth messages of one chunk of an indexed MCAP bag."""
+        for cid, conn in connections.items():
+            if _absolute(conn.topic) in self._wanted:
+                for i in np.flatnonzero(chunk.channel == cid).tolist():
+                    self.message(conn, int(chunk.log_time[i]), chunk.data(i))
+
+    def message(self, conn: Any, log_ns: int, raw: bytes) -> None:
+        """One message: kept if it is a truth topic of the expected type."""
         from tank_slosh_ros.bag import cdr
 
-        scalars = {topics.TRUTH_LTR: self.ltr, topics.TRUTH_ROLL: self.roll,
-                   topics.TRUTH_LATERAL_ACCELERATION: self.lateral_acceleration}
-        fast_float = bag.has_standard_layout(topics.FLOAT64)
-        fast_wrench = bag.has_standard_layout(topics.WRENCH_STAMPED)
+        bag, truth = self._bag, self._truth
+        topic = _absolute(conn.topic)
+        if topic in self._scalars and conn.msgtype == topics.FLOAT64:
+            value = cdr.read_float64(raw) if self._fast_float else None
+            if value is None:          # not the fixed layout: rosbags (and its error)
+                value = float(bag.decode(conn, raw).data)
+            self._scalars[topic].append((log_ns, value))
+        elif topic == topics.TRUTH_SLOSH_WRENCH and conn.msgtype == topics.WRENCH_STAMPED:
+            fields = cdr.read_wrench_stamped(raw) if self._fast_wrench else None
+            if fields is None:
+                m = bag.decode(conn, raw)
+                f, t = m.wrench.force, m.wrench.torque
+                fields = (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                          (f.x, f.y, f.z, t.x, t.y, t.z))
+            truth.wrench.append(fields)
+        elif topic == topics.TRUTH_WHEEL_LIFT and conn.msgtype == topics.STRING:
+            truth.lifts.append((log_ns, str(bag.decode(conn, raw).data)))
 
-        def collect(conn: Any, log_ns: int, raw: bytes) -> None:
-            topic = conn.topic if conn.topic.startswith('/') else f'/{conn.topic}'
-            if topic in scalars and conn.msgtype == topics.FLOAT64:
-                value = cdr.read_float64(raw) if fast_float else None
-                if value is None:          # not the fixed layout: rosbags (and its error)
-                    value = float(bag.decode(conn, raw).data)
-                scalars[topic].append((log_ns, value))
-            elif topic == topics.TRUTH_SLOSH_WRENCH and conn.msgtype == topics.WRENCH_STAMPED:
-                fields = cdr.read_wrench_stamped(raw) if fast_wrench else None
-                if fields is None:
-                    m = bag.decode(conn, raw)
-                    f, t = m.wrench.force, m.wrench.torque
-                    fields = (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
-                              (f.x, f.y, f.z, t.x, t.y, t.z))
-                self.wrench.append(fields)
-            elif topic == topics.TRUTH_WHEEL_LIFT and conn.msgtype == topics.STRING:
-                self.lifts.append((log_ns, str(bag.decode(conn, raw).data)))
 
-        return collect
+def _absolute(topic: str) -> str:
+    return topic if topic.startswith('/') else f'/{topic}'
 
 
 def _series(pairs: list[tuple[int, Any]], t0: float) -> tuple[np.ndarray, np.ndarray]:

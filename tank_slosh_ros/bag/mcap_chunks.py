@@ -1,0 +1,293 @@
+"""The chunks of an indexed MCAP file, with their messages located by the message indexes.
+
+A replay copies every message of the input bag into the result bag and decodes only the
+estimator's few topics.  Message by message through ``rosbags`` that is a Python loop over
+every record of the bag (39,000 for 30 s of a synthetic drive, of which 9,000 are inputs);
+here one chunk at a time is decompressed, its message records are found from its "Message
+Index" records with numpy, and checked all at once: the result bag takes the chunk's records
+as a block (``mcap.ResultWriter.copy_chunk``) and only the inputs are sliced out one by one.
+
+MCAP specification (https://mcap.dev/spec): a "Chunk" (op ``0x06``: message start and end
+time, uncompressed size, CRC-32 of the uncompressed records, compression, compressed
+records) holds records back to back; a "Message" (``0x05``) is op ``uint8``, record length
+``uint64``, channel id ``uint16``, sequence ``uint32``, log time and publish time ``uint64``,
+then the data; each chunk is followed by one "Message Index" (``0x07``: channel id, then
+``(log time, offset in the uncompressed chunk)`` pairs) per channel it holds, and the
+summary's "Chunk Index" (``0x08``) records point at both.  Their byte offsets are read by
+``rosbags`` (``McapReader.chunks``).
+
+Applies to a ROS 2 bag of one MCAP file with a summary and message indexes, not compressed
+per message (``indexed_chunks`` says ``None`` otherwise, and the bag is read message by
+message).
+"""
+
+from __future__ import annotations
+
+import struct
+from binascii import crc32
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from tank_slosh_ros.bag.typestore import BagError
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection
+
+__all__ = ['Chunk', 'IndexedMcap', 'indexed_mcap', 'message_records']
+
+_MESSAGE_OP = 0x05
+_INDEX_OP = 0x07
+_HEAD = 1 + 8                  # op and record length
+_FIELDS = 2 + 4 + 8 + 8        # channel, sequence, log time, publish time
+_CHUNK_FIXED = 8 + 8 + 8 + 4   # start, end, uncompressed size, CRC before the compression
+_U32 = struct.Struct('<I')
+_U64 = struct.Struct('<Q')
+_INDEX_HEAD = struct.Struct('<BQHI')   # op, record length, channel, entries length
+_ENTRY = np.dtype([('log_time', '<u8'), ('offset', '<u8')])
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """The message records of one chunk, uncompressed, in record order.
+
+    Attributes:
+        body: The chunk's records: exactly its message records, back to back (other records
+            a writer put into the chunk, such as Schema and Channel, are left out).
+        channel: ``(n,)`` uint16 channel id of each message record.
+        log_time: ``(n,)`` uint64 log time, ns (the record's own).
+        offset: ``(n,)`` int64 start of each record in ``body``, increasing.
+        size: ``(n,)`` int64 bytes of each record (op and length included).
+        file_offset: Where the chunk record starts in its file (ties in log order).
+    """
+
+    body: bytes
+    channel: np.ndarray
+    log_time: np.ndarray
+    offset: np.ndarray
+    size: np.ndarray
+    file_offset: int
+
+    def __len__(self) -> int:
+        return len(self.channel)
+
+    def data(self, i: int) -> bytes:
+        """The serialised message of record ``i``."""
+        start = int(self.offset[i]) + _HEAD + _FIELDS
+        return self.body[start:int(self.offset[i] + self.size[i])]
+
+    def counts(self) -> dict[int, int]:
+        """Messages per channel id, in the order of the channels' first records."""
+        ids, first, n = np.unique(self.channel, return_index=True, return_counts=True)
+        order = np.argsort(first, kind='stable')
+        return {int(ids[k]): int(n[k]) for k in order}
+
+    def back_to_back(self) -> bool:
+        """Whether ``body`` is the message records and nothing else."""
+        ends = self.offset + self.size
+        return not len(self) or bool(self.offset[0] == 0 and ends[-1] == len(self.body)
+                                     and np.array_equal(ends[:-1], self.offset[1:]))
+
+    def with_channels(self, ids: Mapping[int, int]) -> Chunk:
+        """The records of the channels in ``ids``, renumbered ``old id -> new id``.
+
+        ``self`` if that changes nothing.
+        """
+        if not len(self):
+            return self
+        table = np.zeros(int(self.channel.max()) + 1, dtype=np.int64)
+        known = np.zeros(len(table), dtype=bool)
+        for old, new in ids.items():
+            if old < len(table):
+                table[old], known[old] = new, True
+        keep = known[self.channel]
+        channel = table[self.channel[keep]].astype(np.uint16)
+        if keep.all() and np.array_equal(channel, self.channel) and self.back_to_back():
+            return self
+        if not keep.any():
+            empty = np.zeros(0, dtype=np.int64)
+            return Chunk(b'', channel, self.log_time[keep], empty, empty, self.file_offset)
+        src, size = self.offset[keep], self.size[keep]
+        # Joined a run of adjacent records at a time (typically the whole chunk but its
+        # Schema and Channel records).
+        run = np.flatnonzero(np.r_[True, src[1:] != src[:-1] + size[:-1]])
+        ends = np.r_[run[1:], len(src)] - 1
+        view = memoryview(self.body)
+        body = bytearray(b''.join([view[a:b] for a, b in zip(
+            src[run].tolist(), (src[ends] + size[ends]).tolist(), strict=True)]))
+        offset = np.concatenate(([0], np.cumsum(size)[:-1])).astype(np.int64)
+        patch = np.frombuffer(body, dtype=np.uint8)     # a view: writes go into body
+        patch[offset + _HEAD] = channel & 0xFF
+        patch[offset + _HEAD + 1] = channel >> 8
+        return Chunk(bytes(body), channel, self.log_time[keep], offset, size,
+                     self.file_offset)
+
+
+def message_records(log_time: np.ndarray, messages: Sequence[tuple[int, np.ndarray]]
+                    ) -> Chunk:
+    """A chunk of fixed-size messages: row after row, one record per channel of ``messages``.
+
+    Record ``(i, k)`` is a Message of channel ``messages[k][0]`` at ``log_time[i]`` (publish
+    time the same, sequence 0: as rosbags' writer) with data ``messages[k][1][i]``.
+
+    Args:
+        log_time: ``(n,)`` log times, ns.
+        messages: ``(channel id, (n, size_k) uint8 data)`` per channel.
+    """
+    n = len(log_time)
+    fields: dict[str, list] = {'names': [], 'formats': []}
+    for k, (_, data) in enumerate(messages):
+        fields['names'] += [f'op{k}', f'len{k}', f'ch{k}', f'seq{k}', f'log{k}', f'pub{k}',
+                            f'data{k}']
+        fields['formats'] += ['u1', '<u8', '<u2', '<u4', '<u8', '<u8', ('u1', data.shape[1])]
+    rows = np.zeros(n, dtype=np.dtype(fields))       # packed: no alignment padding
+    for k, (cid, data) in enumerate(messages):
+        rows[f'op{k}'] = _MESSAGE_OP
+        rows[f'len{k}'] = _FIELDS + data.shape[1]
+        rows[f'ch{k}'] = cid
+        rows[f'log{k}'] = rows[f'pub{k}'] = log_time
+        rows[f'data{k}'] = data
+    sizes = np.array([_HEAD + _FIELDS + data.shape[1] for _, data in messages], dtype=np.int64)
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    offset = (np.arange(n, dtype=np.int64)[:, None] * rows.dtype.itemsize + starts).ravel()
+    return Chunk(rows.tobytes(), np.tile(np.array([c for c, _ in messages], dtype=np.uint16), n),
+                 np.repeat(np.asarray(log_time, dtype=np.uint64), len(messages)), offset,
+                 np.tile(sizes, n), 0)
+
+
+def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
+    """The little-endian ``dtype`` values at byte offsets ``at`` of ``buf`` (unaligned)."""
+    width = np.dtype(dtype).itemsize
+    return buf[at[:, None] + np.arange(width)].copy().view(dtype).ravel()
+
+
+class IndexedMcap:
+    """The chunks of one opened MCAP file (``rosbags``' ``McapReader``), checked as read.
+
+    Args:
+        storage: The open ``rosbags.rosbag2.storage_mcap.McapReader``.
+        connections: The bag's connection of each channel id (what ``rosbags`` yields).
+    """
+
+    def __init__(self, storage: Any, connections: Mapping[int, Connection]) -> None:
+        self._storage = storage
+        self.connections = dict(connections)
+
+    def chunks(self) -> Iterator[Chunk]:
+        """Every chunk with messages, in file order.
+
+        Raises:
+            BagError: A chunk or its message index is corrupt or truncated.
+        """
+        bio = self._storage.bio
+        for info in self._storage.chunks:
+            if not info.channel_count:
+                continue
+            yield self._read(bio, info)
+
+    def _read(self, bio: Any, info: Any) -> Chunk:
+        where = f'chunk at byte {info.chunk_start_offset}'
+        bio.seek(info.chunk_start_offset)
+        record = bio.read(info.chunk_length)
+        bio.seek(info.chunk_start_offset + info.chunk_length)
+        indexes = bio.read(info.message_index_length)
+        if len(record) != info.chunk_length or len(indexes) != info.message_index_length:
+            raise BagError(f'cannot read: {where} is truncated')
+        kind = len(info.compression)
+        start = _HEAD + _CHUNK_FIXED + 4 + kind + 8
+        crc = _U32.unpack_from(record, _HEAD + 24)[0]
+        compressed = record[start:start + info.compressed_size]
+        if len(compressed) != info.compressed_size:
+            raise BagError(f'cannot read: {where} is truncated')
+        body = _decompress(compressed, info.compression, info.uncompressed_size, where)
+        if crc and crc32(body) != crc:
+            raise BagError(f'cannot read: {where} fails its CRC check')
+        offsets = []
+        for cid, at in info.message_index_offsets.items():
+            pos = at - info.chunk_start_offset - info.chunk_length
+            if pos < 0 or pos + _INDEX_HEAD.size > len(indexes):
+                raise BagError(f'cannot read: message index of {where} is out of place')
+            op, length, channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos)
+            if op != _INDEX_OP or channel != cid or n_bytes % 16 or length != 6 + n_bytes \
+                    or pos + _INDEX_HEAD.size + n_bytes > len(indexes):
+                raise BagError(f'cannot read: message index of {where} is corrupt')
+            entries = np.frombuffer(indexes, dtype=_ENTRY, count=n_bytes // 16,
+                                    offset=pos + _INDEX_HEAD.size)
+            offsets.append(entries['offset'])
+        offset = np.sort(np.concatenate(offsets)).astype(np.int64) if offsets \
+            else np.zeros(0, dtype=np.int64)
+        return _checked(body, offset, info.chunk_start_offset, where)
+
+
+def _decompress(data: bytes, compression: str, size: int, where: str) -> bytes:
+    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
+
+    if compression not in DECOMPRESSORS:
+        raise BagError(f'cannot read: {where} has unknown compression {compression!r}')
+    try:
+        body = DECOMPRESSORS[compression](data, size)
+    except Exception as exc:      # lz4 and zstd raise their own types
+        raise BagError(f'cannot read: {where} does not decompress ({exc})') from None
+    if len(body) != size:
+        raise BagError(f'cannot read: {where} is {len(body)} bytes, its index says {size}')
+    return bytes(body)
+
+
+def _checked(body: bytes, offset: np.ndarray, file_offset: int, where: str) -> Chunk:
+    """The chunk's message records at ``offset`` (sorted), each checked against ``body``."""
+    buf = np.frombuffer(body, dtype=np.uint8)
+    n = len(offset)
+    if n and (offset[0] < 0 or offset[-1] + _HEAD + _FIELDS > len(buf)
+              or np.any(np.diff(offset) < _HEAD + _FIELDS)):
+        raise BagError(f'cannot read: message index of {where} points outside its records')
+    if n and np.any(buf[offset] != _MESSAGE_OP):
+        raise BagError(f'cannot read: message index of {where} points at a record that is '
+                       f'not a message')
+    length = _gather(buf, offset + 1, '<u8').astype(np.int64) if n else offset
+    size = length + _HEAD
+    ends = offset + size
+    if n and (np.any(length < _FIELDS) or np.any(ends[:-1] > offset[1:])
+              or ends[-1] > len(buf) or np.any(length < 0)):
+        raise BagError(f'cannot read: a message record of {where} overruns the next record')
+    channel = _gather(buf, offset + _HEAD, '<u2') if n else np.zeros(0, dtype=np.uint16)
+    log_time = _gather(buf, offset + _HEAD + 6, '<u8') if n else np.zeros(0, dtype=np.uint64)
+    # Other records between the messages (rosbags puts Schema and Channel records into the
+    # first chunk) are left out: the result bag writes its own.
+    chunk = Chunk(body, channel, log_time, offset, size, file_offset)
+    return chunk.with_channels({int(c): int(c) for c in np.unique(channel)})
+
+
+def indexed_mcap(reader: Any) -> IndexedMcap | None:
+    """The chunks of a ``rosbags.highlevel.AnyReader``'s bag if it is one indexed MCAP file.
+
+    ``None`` for anything else (ROS 1, sqlite3, several files, no summary or no message
+    indexes, messages compressed one by one): those are read message by message.
+    """
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    if not reader.is2 or len(reader.readers) != 1:
+        return None
+    top = reader.readers[0].storage
+    if isinstance(top, McapReader):
+        storage, wanted = top, list(top.connections)
+    else:
+        storages = getattr(top, 'storages', [])
+        if len(storages) != 1 or not isinstance(storages[0], McapReader) \
+                or top.metadata.compression_mode == 'message':
+            return None
+        storage, wanted = storages[0], list(top.connections)
+    if not storage.chunks or any(c.channel_count and not c.message_index_offsets
+                                 for c in storage.chunks):
+        return None
+    # The bag's connection of each channel, matched as rosbags' rosbag2 Reader.messages does.
+    by_channel: dict[int, Connection] = {}
+    for own in storage.connections:
+        for conn in wanted:
+            if conn.topic == own.topic and conn.msgtype == own.msgtype \
+                    and conn.ext == own.ext \
+                    and (not own.digest or not conn.digest or conn.digest == own.digest):
+                by_channel[own.id] = conn
+                break
+    return IndexedMcap(storage, by_channel)

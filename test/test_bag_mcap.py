@@ -1,0 +1,190 @@
+"""MCAP chunks copied whole (``bag.mcap_chunks``) and the outputs written as blocks.
+
+The reference here is independent of this package: the MCAP specification's record layout,
+Foxglove's ``mcap`` library (reader with CRC checks, and its writer for input bags of another
+writer's layout), and the message-by-message path through rosbags, which must give the same
+messages and the same table.
+"""
+
+import io
+import struct
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapFileWriter
+from rosbags.highlevel import AnyReader
+from test_bag_helpers import CONFIG, synth_bag
+
+from tank_slosh_ros.bag import mcap_chunks, topics
+from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_float64, encode_float64_many
+from tank_slosh_ros.bag.mcap_chunks import Chunk, message_records
+from tank_slosh_ros.cli import main
+
+
+@pytest.fixture(scope='module')
+def drive(tmp_path_factory):
+    return synth_bag(tmp_path_factory, 'severe')
+
+
+def _replay(bag, out, *extra):
+    assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(out), '--no-plots',
+                 *extra]) == 0
+    return out / (bag.stem if bag.is_file() else bag.name)
+
+
+def _result_file(folder):
+    return next((folder / f'{folder.name}_result').glob('*.mcap'))
+
+
+def _records(path):
+    """Every message of an MCAP file as read by Foxglove's library, CRCs checked."""
+    with path.open('rb') as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        out = sorted((channel.topic, message.log_time, message.publish_time, message.sequence,
+                      message.data) for _, channel, message in reader.iter_messages())
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == len(out)
+    return out
+
+
+@pytest.fixture(scope='module')
+def both_paths(drive, tmp_path_factory):
+    """The drive replayed with its chunks copied and, forced, message by message."""
+    out = tmp_path_factory.mktemp('paths')
+    fast = _replay(drive, out / 'chunks')
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mcap_chunks, 'indexed_mcap', lambda reader: None)
+        slow = _replay(drive, out / 'messages')
+    return fast, slow
+
+
+def test_chunk_copy_gives_the_messages_and_table_of_the_message_path(both_paths):
+    fast, slow = both_paths
+    for name in ('table.csv', 'summary.json'):
+        assert (fast / name).read_bytes() == (slow / name).read_bytes(), name
+    a, b = _records(_result_file(fast)), _records(_result_file(slow))
+    assert a == b
+    assert {t for t, *_ in a} >= {topics.OUT_WRENCH, topics.OUT_LTR, topics.OUT_TTR,
+                                  topics.OUT_STATUS, '/imu/data'}
+    # rosbags reads the copy in log order with its metadata.yaml's counts.
+    with AnyReader([_result_file(fast).parent]) as reader:
+        times = [ns for _, ns, _ in reader.messages()]
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert times == sorted(times) and len(times) == len(a)
+    assert counts == {t: sum(1 for r in a if r[0] == t) for t in counts}
+
+
+def test_a_result_bag_replays_again_with_its_outputs_replaced(both_paths, tmp_path):
+    fast, _ = both_paths
+    again = _replay(_result_file(fast).parent, tmp_path)
+    assert (again / 'table.csv').read_bytes() == (fast / 'table.csv').read_bytes()
+    assert _records(_result_file(again)) == _records(_result_file(fast))
+
+
+def _copy_with_mcap_library(src, dst, compression):
+    """``src``'s messages in a bare ``.mcap`` file from Foxglove's writer (CRCs on)."""
+    with AnyReader([src]) as reader, dst.open('wb') as fh:
+        writer = McapFileWriter(fh, chunk_size=64 * 1024, compression=compression)
+        writer.start(profile='ros2', library='test')
+        ids = {}
+        for conn in reader.connections:
+            schema = writer.register_schema(conn.msgtype, 'ros2msg', conn.msgdef.data.encode())
+            ids[conn.id] = writer.register_channel(conn.topic, 'cdr', schema)
+        for conn, ns, raw in reader.messages():
+            writer.add_message(ids[conn.id], ns, raw, ns, sequence=7)
+        writer.finish()
+
+
+@pytest.mark.parametrize('compression', [CompressionType.ZSTD, CompressionType.LZ4,
+                                         CompressionType.NONE])
+def test_a_bag_of_another_mcap_writer_replays_the_same(drive, both_paths, tmp_path,
+                                                      compression):
+    fast, _ = both_paths
+    bag = tmp_path / 'other.mcap'
+    _copy_with_mcap_library(drive, bag, compression)
+    folder = _replay(bag, tmp_path / 'out')
+    assert (folder / 'table.csv').read_bytes() == (fast / 'table.csv').read_bytes()
+    copied = [r for r in _records(_result_file(folder)) if r[0] == '/imu/data']
+    assert copied and all(r[3] == 7 for r in copied)     # its records taken as they are
+
+
+def test_a_chunk_failing_its_crc_is_a_clear_error(drive, tmp_path, capsys):
+    bag = tmp_path / 'other.mcap'
+    _copy_with_mcap_library(drive, bag, CompressionType.NONE)
+    data = bytearray(bag.read_bytes())
+    data[_last_record_byte_of_first_chunk(bytes(data))] ^= 0x01   # only the CRC tells
+    bag.write_bytes(bytes(data))
+    assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(tmp_path / 'o'),
+                 '--no-plots']) == 2          # a bag failed
+    err = capsys.readouterr().err
+    assert 'CRC' in err and err.count('\n') == 1
+    assert not (tmp_path / 'o' / 'other').exists()
+
+
+def _last_record_byte_of_first_chunk(data):
+    """The last byte of the first chunk's (uncompressed) records: a message's data."""
+    chunk = make_reader(io.BytesIO(data)).get_summary().chunk_indexes[0]
+    at = chunk.chunk_start_offset + 1 + 8 + 8 + 8 + 8 + 4     # op, length, times, size, CRC
+    (n,) = struct.unpack_from('<I', data, at)                  # compression name
+    (size,) = struct.unpack_from('<Q', data, at + 4 + n)       # records length
+    return at + 4 + n + 8 + size - 1
+
+
+def test_message_records_are_the_specifications_records():
+    t = np.array([5, 7, 7], dtype=np.uint64)
+    a = np.arange(6, dtype=np.uint8).reshape(3, 2)
+    b = np.arange(9, dtype=np.uint8).reshape(3, 3) + 100
+    chunk = message_records(t, [(3, a), (9, b)])
+    expected = b''.join(struct.pack('<BQHIQQ', 5, 22 + len(d), cid, 0, int(ns), int(ns))
+                        + d.tobytes()
+                        for ns, ra, rb in zip(t, a, b, strict=True)
+                        for cid, d in ((3, ra), (9, rb)))
+    assert chunk.body == expected
+    assert chunk.channel.tolist() == [3, 9, 3, 9, 3, 9]
+    assert chunk.back_to_back()
+    assert [chunk.data(i) for i in range(6)] == [bytes(a[0]), bytes(b[0]), bytes(a[1]),
+                                                 bytes(b[1]), bytes(a[2]), bytes(b[2])]
+    assert chunk.counts() == {3: 3, 9: 3}
+
+
+def test_with_channels_drops_renumbers_and_closes_gaps():
+    records = message_records(np.array([1, 2], dtype=np.uint64),
+                              [(1, np.full((2, 2), 1, np.uint8)),
+                               (2, np.full((2, 3), 2, np.uint8))])
+    schema = b'\x03' + struct.pack('<Q', 4) + b'abcd'          # a record that is not a message
+    body = schema + records.body
+    chunk = Chunk(body, records.channel, records.log_time, records.offset + len(schema),
+                  records.size, 0)
+    assert not chunk.back_to_back()
+    same = chunk.with_channels({1: 1, 2: 2})
+    assert same.body == records.body and same.back_to_back()
+    only = chunk.with_channels({2: 5})
+    assert only.channel.tolist() == [5, 5] and only.back_to_back()
+    assert [only.data(i) for i in range(2)] == [b'\x02\x02\x02'] * 2
+    assert only.body == message_records(np.array([1, 2], dtype=np.uint64),
+                                        [(5, np.full((2, 3), 2, np.uint8))]).body
+    assert records.with_channels({1: 1, 2: 2}) is records
+
+
+finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 2**31 * 10**9 - 1),
+                          st.lists(finite_or_not, min_size=8, max_size=8)),
+                min_size=1, max_size=20),
+       st.sampled_from(['base_link', '', 'a_much_longer_frame_name']))
+def test_block_encoders_give_the_bytes_of_the_message_encoders(rows, frame):
+    ns = np.array([r[0] for r in rows], dtype=np.int64)
+    values = np.array([r[1] for r in rows], dtype=float)
+    encoder = WrenchEncoder(frame)
+    wrench = encoder.encode_many(ns, values[:, :6])
+    floats = encode_float64_many(values[:, 6])
+    for i, (stamp, v) in enumerate(rows):
+        assert wrench[i].tobytes() == encoder.encode(stamp, v[:3], v[3:6])
+        assert floats[i].tobytes() == encode_float64(v[6])
