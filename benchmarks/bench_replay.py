@@ -84,6 +84,16 @@ def _best(fn, repeat=3):
     return best, value
 
 
+def _best_cpu(fn, repeat=3):
+    """Least CPU time (this process, every thread) of ``repeat`` calls, s."""
+    best = float('inf')
+    for _ in range(repeat):
+        start = time.process_time()
+        fn()
+        best = min(best, time.process_time() - start)
+    return best
+
+
 def _read_all(path: Path) -> int:
     from rosbags.highlevel import AnyReader
 
@@ -129,7 +139,8 @@ def main() -> list[Row]:
         options = ReplayOptions(plots=False, overwrite=True)
         n_fills = len(config.tank.compartments)
         t_read, n_imu = _best(lambda: _read_all(drive))
-        t_replay, _ = _best(lambda: replay_bag(drive, config, work / 'out', options), 2)
+        t_replay, _ = _best(lambda: replay_bag(drive, config, work / 'out', options))
+        c_replay = _best_cpu(lambda: replay_bag(drive, config, work / 'out', options))
         t_tool, _ = _best(lambda: replay_bag(drive, config, work / 'out', options,
                                              estimator=_Constant(n_fills)))
         t_est = min(_estimator_only(config, drive) for _ in range(2))
@@ -143,9 +154,12 @@ def main() -> list[Row]:
               f'{tool_rate:10.0f}')
         print(f'{"estimator updates alone (decoded inputs)":44s} {t_est:8.3f} '
               f'{n_imu / t_est:10.0f}')
+        print(f'{"replay end to end, CPU time (one thread)":44s} {c_replay:8.3f} '
+              f'{n_imu / c_replay:10.0f}')
         print(f'replay / baseline {replay_rate / read_rate:.2f}x (target >= 0.5x), '
-              f'{replay_rate:.0f} IMU msg/s (target >= 20000); tooling alone '
-              f'{tool_rate / read_rate:.2f}x the baseline')
+              f'{replay_rate:.0f} IMU msg/s wall, {n_imu / c_replay:.0f} by CPU time '
+              f'(target >= 20000 on one core); tooling alone {tool_rate / read_rate:.2f}x the '
+              f'baseline')
 
         bags = []
         for k in range(BATCH_SIZE):
@@ -181,6 +195,8 @@ def main() -> list[Row]:
     return [
         Row('replay', 'replay end to end, IMU msg/s', f'{replay_rate:.0f}',
             f'read+decode {read_rate:.0f} (>= 0.5x: {0.5 * read_rate:.0f}); >= 20000'),
+        Row('replay', 'replay end to end by CPU time, IMU msg/s', f'{n_imu / c_replay:.0f}',
+            '>= 20000 on one core (the replay runs on one thread)'),
         Row('replay', 'bag tooling alone (constant estimator), IMU msg/s', f'{tool_rate:.0f}',
             f'read+decode {read_rate:.0f} ({tool_rate / read_rate:.2f}x)'),
         Row('replay', 'estimator updates alone, IMU msg/s', f'{n_imu / t_est:.0f}',

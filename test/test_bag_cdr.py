@@ -99,6 +99,25 @@ def test_readers_give_rosbags_values(little_endian):
         assert _bits([cdr.read_float64(raw)]) == _bits([value])
 
 
+def test_imu_block_reader_gives_read_imu_values_or_declines():
+    rng = random.Random(3)
+    for frame in FRAMES:
+        raws = [_raw(_imu(rng, frame), topics.IMU) for _ in range(12)]
+        stamps, got_frame, values = cdr.read_imu_block(
+            np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), -1))
+        assert got_frame == frame
+        for raw, stamp, row in zip(raws, stamps.tolist(), values.tolist(), strict=True):
+            want = cdr.read_imu(raw)
+            assert stamp == want[0] and _bits(row) == _bits(want[2])
+    same_length = [_raw(_imu(rng, f), topics.IMU) for f in ('abc', 'xyz')]   # frames differ
+    big_endian = [_raw(_imu(rng, 'abc'), topics.IMU, little_endian=False)] * 2
+    broken = bytearray(same_length[0])
+    broken[-1:] = b''
+    for raws in (same_length, big_endian, [bytes(broken) + b'\x00' * 5]):
+        rows = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), -1)
+        assert cdr.read_imu_block(rows) is None
+
+
 def _mutations(raw, rng):
     yield from (raw[:n] for n in range(len(raw)))                 # every truncation
     yield raw + bytes(3)                                           # padding rosbags allows

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = ['DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
-           'encode_float64', 'encode_float64_many', 'read_float64', 'read_imu',
+           'encode_float64', 'encode_float64_many', 'read_float64', 'read_imu', 'read_imu_block',
            'read_odometry_speed', 'read_twist_stamped_speed', 'read_wrench_stamped']
 
 _LE_HEADER = b'\x00\x01\x00\x00'
@@ -95,6 +95,10 @@ def _header(raw: bytes | memoryview, end: str) -> tuple[int, str, int] | None:
     return sec * 1_000_000_000 + nanosec, frame, stop
 
 
+_DOUBLES = {(end, count): struct.Struct(f'{end}{count}d') for end in '<>'
+            for count in (1, _IMU_DOUBLES, _TWIST_DOUBLES, _WRENCH_DOUBLES)}
+
+
 def _doubles(raw: bytes | memoryview, pos: int, count: int, end: str
              ) -> tuple[float, ...] | None:
     """``count`` doubles at ``pos`` (aligned here) that end the message; ``None`` if bad."""
@@ -102,7 +106,17 @@ def _doubles(raw: bytes | memoryview, pos: int, count: int, end: str
     stop = pos + 8 * count
     if stop > len(raw) or stop + _SLACK < len(raw):
         return None
-    return _struct(f'{end}{count}d').unpack_from(raw, pos)
+    return _DOUBLES[end, count].unpack_from(raw, pos)
+
+
+def _double(raw: bytes | memoryview, pos: int, count: int, index: int, end: str
+            ) -> float | None:
+    """Double ``index`` of the ``count`` at ``pos`` that end the message (as ``_doubles``)."""
+    pos = _align(pos, 8)
+    stop = pos + 8 * count
+    if stop > len(raw) or stop + _SLACK < len(raw):
+        return None
+    return _DOUBLES[end, 1].unpack_from(raw, pos + 8 * index)[0]
 
 
 def read_imu(raw: bytes | memoryview) -> tuple[int, str, tuple[float, ...]] | None:
@@ -120,6 +134,33 @@ def read_imu(raw: bytes | memoryview) -> tuple[int, str, tuple[float, ...]] | No
     return None if values is None else (head[0], head[1], values)
 
 
+def read_imu_block(rows: np.ndarray) -> tuple[np.ndarray, str, np.ndarray] | None:
+    """``read_imu`` of many messages of one length at once, or ``None``.
+
+    Args:
+        rows: ``(n, size)`` uint8, one serialised ``sensor_msgs/Imu`` a row.
+
+    Returns:
+        ``(stamps ns (n,) int64, frame_id, (n, 37) doubles)``, exactly ``read_imu``'s values
+        for every row; ``None`` unless every row has the first row's encapsulation header,
+        stamp-independent header bytes and frame, and that row is one ``read_imu`` reads.
+    """
+    if not len(rows):
+        return None
+    first = read_imu(rows[0].tobytes())
+    if first is None or _order(rows[0].tobytes()) != '<':
+        return None
+    stop = _FRAME + len(first[1].encode()) + 1          # the frame's text and NUL
+    fixed = np.r_[0:_OFFSET, _FRAME - 4:stop]           # header, frame length and text
+    if not (rows[:, fixed] == rows[0, fixed]).all():
+        return None
+    sec = rows[:, _OFFSET:_OFFSET + 4].copy().view('<i4').ravel().astype(np.int64)
+    nanosec = rows[:, _OFFSET + 4:_OFFSET + 8].copy().view('<u4').ravel().astype(np.int64)
+    pos = _align(stop, 8)
+    values = rows[:, pos:pos + 8 * _IMU_DOUBLES].copy().view('<f8')
+    return sec * 1_000_000_000 + nanosec, first[1], values
+
+
 def read_odometry_speed(raw: bytes | memoryview) -> tuple[int, float] | None:
     """``nav_msgs/Odometry``: ``(stamp ns, twist.twist.linear.x m/s)`` or ``None``."""
     end = _order(raw)
@@ -129,8 +170,8 @@ def read_odometry_speed(raw: bytes | memoryview) -> tuple[int, float] | None:
     child = _string(raw, head[2], end)
     if child is None:
         return None
-    values = _doubles(raw, child[1], _ODOM_DOUBLES, end)
-    return None if values is None else (head[0], values[_ODOM_SPEED])
+    value = _double(raw, child[1], _ODOM_DOUBLES, _ODOM_SPEED, end)
+    return None if value is None else (head[0], value)
 
 
 def read_twist_stamped_speed(raw: bytes | memoryview) -> tuple[int, float] | None:

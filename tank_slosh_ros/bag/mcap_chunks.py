@@ -43,6 +43,8 @@ _INDEX_OP = 0x07
 _HEAD = 1 + 8                  # op and record length
 _FIELDS = 2 + 4 + 8 + 8        # channel, sequence, log time, publish time
 _CHUNK_FIXED = 8 + 8 + 8 + 4   # start, end, uncompressed size, CRC before the compression
+DATA_OFFSET = _HEAD + _FIELDS
+"""Where a message's data starts in its record, bytes."""
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 _INDEX_HEAD = struct.Struct('<BQHI')   # op, record length, channel, entries length
@@ -75,7 +77,7 @@ class Chunk:
 
     def data(self, i: int) -> bytes:
         """The serialised message of record ``i``."""
-        start = int(self.offset[i]) + _HEAD + _FIELDS
+        start = int(self.offset[i]) + DATA_OFFSET
         return self.body[start:int(self.offset[i] + self.size[i])]
 
     def counts(self) -> dict[int, int]:

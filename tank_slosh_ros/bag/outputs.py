@@ -40,8 +40,6 @@ _COPY_BATCH = 4096
 """Copied messages held before they are written..."""
 _COPY_BATCH_BYTES = 8 * 2**20
 """... or bytes of them (camera images)."""
-_OUTPUT_BATCH = 8192
-"""Estimates whose output messages are encoded and written at once."""
 _CHUNK_BYTES = 2**20
 """Chunk size of the outputs (rosbags' writer closes a chunk beyond this)."""
 _MESSAGE_RECORD = 1 + 8 + 2 + 4 + 8 + 8
@@ -79,7 +77,6 @@ class ResultBag:
         self._pending_bytes = 0
         self._out: dict[str, Any] = {}       # output topic -> put(log ns, data)
         self._ids: dict[str, int] = {}       # output topic -> channel id
-        self._estimates: list[tuple] = []    # outputs not yet written
         self.skipped: dict[str, int] = {}
 
     def __enter__(self) -> ResultBag:
@@ -118,7 +115,6 @@ class ResultBag:
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         if exc_type is None:
             self._flush()
-            self._write_outputs()
             self._writer.close()
         else:
             self._writer.abort()   # the temporary output folder is removed by the caller
@@ -162,41 +158,28 @@ class ResultBag:
             self._writer.write_many(self._pending)
             self._pending, self._pending_bytes = [], 0
 
-    def write_output(self, out: Any, log_ns: int, stamp_ns: int) -> None:
-        """``/slosh/wrench``, ``/rollover/ltr``, ``/rollover/ttr`` of one estimate.
+    def write_outputs(self, replay: ReplayResult) -> None:
+        """``/slosh/wrench``, ``/rollover/ltr`` and ``/rollover/ttr`` of every estimate.
 
-        Kept and written ``_OUTPUT_BATCH`` estimates at a time, as chunks of their own
-        (``_write_outputs``).
-
-        Args:
-            out: The estimate.
-            log_ns: Log time, ns (the IMU message's).
-            stamp_ns: Header stamp, ns (the IMU message's, exact).
+        Each logged at its IMU message's log time with its exact stamp, the three of an
+        estimate in that order and the estimates one after the other, in chunks of ~1 MiB of
+        their own, encoded a block at a time.
         """
-        f, m = out.force, out.moment
-        self._estimates.append((log_ns, stamp_ns, f[0], f[1], f[2], m[0], m[1], m[2],
-                                out.ltr, out.ttr))
-        if len(self._estimates) >= _OUTPUT_BATCH:
-            self._write_outputs()
-
-    def _write_outputs(self) -> None:
-        """The kept estimates' three messages each, row after row, in chunks of ~1 MiB."""
-        rows = self._estimates
-        if not rows:
-            return
-        self._estimates = []
-        ns = np.array([r[:2] for r in rows], dtype=np.int64)
-        values = np.array([r[2:] for r in rows], dtype=float)
+        self._flush()
+        tab = replay.table
+        n = len(replay.stamp_ns)
+        wrench = np.column_stack([tab[f'force_{a}'] for a in 'xyz']
+                                 + [tab[f'moment_{a}'] for a in 'xyz']) if n else np.zeros((0, 6))
         ids = self._ids
-        messages = [(ids[topics.OUT_WRENCH], self._wrench.encode_many(ns[:, 1], values[:, :6])),
-                    (ids[topics.OUT_LTR], encode_float64_many(values[:, 6])),
-                    (ids[topics.OUT_TTR], encode_float64_many(values[:, 7]))]
+        messages = [(ids[topics.OUT_WRENCH], self._wrench.encode_many(replay.stamp_ns, wrench)),
+                    (ids[topics.OUT_LTR], encode_float64_many(tab['ltr'])),
+                    (ids[topics.OUT_TTR], encode_float64_many(tab['ttr']))]
         row_size = sum(_MESSAGE_RECORD + data.shape[1] for _, data in messages)
         step = max(1, _CHUNK_BYTES // row_size)
-        for start in range(0, len(rows), step):
+        for start in range(0, n, step):
             part = slice(start, start + step)
             self._writer.copy_chunk(message_records(
-                ns[part, 0], [(cid, data[part]) for cid, data in messages]))
+                replay.log_ns[part], [(cid, data[part]) for cid, data in messages]))
 
     def write_status(self, out: Any, log_ns: int, stamp_ns: int) -> None:
         """``/rollover/status`` of a level change (log time and stamp in ns)."""

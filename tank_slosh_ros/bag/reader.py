@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
-from tank_slosh_ros.bag import topics
+from tank_slosh_ros.bag import mcap_chunks, topics
 from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.estimator.types import ImuSample
 
@@ -46,6 +46,9 @@ FILL, STEERING, SPEED, IMU = 0, 1, 2, 3
 
 class Event(NamedTuple):
     """One estimator input (a named tuple: cheap to make by the thousand).
+
+    Events compare as tuples: by stamp, then kind (the inputs before the IMU sample at equal
+    stamps), then log order; ``seq`` is unique, so the fields after it never decide.
 
     Attributes:
         stamp: Header stamp (log time for headerless messages), s.
@@ -252,8 +255,6 @@ class InputBag:
         Raises:
             BagError: The bag is corrupt, truncated or a message undecodable.
         """
-        from tank_slosh_ros.bag import mcap_chunks
-
         out: list[Event] = []
         bad = {'imu': 0, 'steering': 0, 'speed': 0, 'fill': 0}
         decoders = self._decoders()
@@ -289,31 +290,43 @@ class InputBag:
                     append(event)
         except read_errors() as exc:
             raise BagError(f'cannot read: {_text(exc)}') from None
-        out.sort(key=_order)
+        out.sort()      # by stamp, kind, seq: Event's first fields (seq is unique)
         return out, bad
 
     def _chunk_inputs(self, indexed: IndexedMcap, copy: Copy | None
-                      ) -> list[tuple[Connection, int, bytes]]:
+                      ) -> list[tuple[Connection, int, bytes | tuple[int, ImuSample]]]:
         """The inputs of an indexed MCAP bag in rosbags' log order; each chunk to ``copy``.
 
         rosbags yields a chunk's messages sorted by log time (stably) and merges the chunks
-        by ``(log time, chunk position in the file)``; the same key orders them here.
+        by ``(log time, chunk position in the file)``; the same key orders them here.  IMU
+        messages of the standard layout come decoded a chunk at a time
+        (``cdr.read_imu_block``), as ``(stamp ns, ImuSample)``; the others as their
+        serialised data.
         """
         conns = indexed.connections
         wanted = np.array([cid for cid, c in conns.items() if c.id in self.roles],
                           dtype=np.int64)
-        found: list[tuple[int, int, int, Connection, bytes]] = []
+        imu = {cid for cid, c in conns.items() if self.roles.get(c.id) == 'imu'} \
+            if self.has_standard_layout(topics.IMU) else set()
+        found: list[tuple[int, int, int, Connection, bytes | tuple[int, ImuSample]]] = []
         for chunk in indexed.chunks():
             if copy is not None:
                 copy.chunk(chunk, conns)
             at = np.flatnonzero(np.isin(chunk.channel, wanted))
             at = at[np.argsort(chunk.log_time[at], kind='stable')]
-            where = chunk.file_offset
-            data = chunk.data
-            found.extend((ns, where, rank, conns[cid], data(i)) for rank, (i, ns, cid) in
-                         enumerate(zip(at.tolist(), chunk.log_time[at].tolist(),
-                                       chunk.channel[at].tolist(), strict=True)))
-        found.sort(key=_log_order)
+            channel = chunk.channel[at].tolist()
+            payload = [None] * len(at)
+            for cid in imu & set(channel):
+                mine = np.flatnonzero(chunk.channel[at] == cid)
+                for k, sample in zip(mine.tolist(), _imu_samples(chunk, at[mine]),
+                                     strict=True):
+                    payload[k] = sample
+            data, where = chunk.data, chunk.file_offset
+            found.extend((ns, where, rank, conns[cid], data(i) if p is None else p)
+                         for rank, (i, ns, cid, p) in enumerate(zip(
+                             at.tolist(), chunk.log_time[at].tolist(), channel, payload,
+                             strict=True)))
+        found.sort()    # by log time, chunk, rank (unique): the tuples' first fields
         return [(conn, ns, raw) for ns, _, _, conn, raw in found]
 
     def has_standard_layout(self, msgtype: str) -> bool:
@@ -350,6 +363,9 @@ class InputBag:
         decode = self.decode
 
         def imu(conn, raw, ns, seq):
+            if type(raw) is tuple:          # (stamp ns, ImuSample): decoded already
+                stamp, sample = raw
+                return Event(sample.stamp, IMU, seq, sample, ns, stamp)
             fields = cdr.read_imu(raw) if fast['imu'] else None
             if fields is None:
                 msg = decode(conn, raw)
@@ -450,13 +466,34 @@ class InputBag:
                            f'{_text(exc)}') from None
 
 
-def _log_order(message: tuple) -> tuple[int, int, int]:
-    return message[0], message[1], message[2]
+def _imu_samples(chunk: Chunk, at: np.ndarray) -> list[bytes | tuple[int, ImuSample]]:
+    """The IMU messages ``at`` of ``chunk`` decoded a block of one length at a time.
 
+    Each as ``(stamp ns, ImuSample)``, the values of the message-by-message decoder.
 
-def _order(event: Event) -> tuple[float, int, int]:
-    """Sort key of the inputs: stamp, then kind (inputs before the IMU), then log order."""
-    return event.stamp, event.kind, event.seq
+    A block ``cdr.read_imu_block`` does not take stays serialised (decoded one by one).
+    """
+    from tank_slosh_ros.bag import cdr
+
+    out: list[bytes | tuple[int, ImuSample]] = [b''] * len(at)
+    start = chunk.offset[at] + mcap_chunks.DATA_OFFSET
+    length = chunk.size[at] - mcap_chunks.DATA_OFFSET
+    body = np.frombuffer(chunk.body, dtype=np.uint8)
+    for size in np.unique(length).tolist():
+        rows = np.flatnonzero(length == size)
+        block = cdr.read_imu_block(body[start[rows, None] + np.arange(size)])
+        if block is None:
+            for k in rows.tolist():
+                out[k] = chunk.data(int(at[k]))
+            continue
+        stamps, frame, values = block
+        for k, ns, v in zip(rows.tolist(), stamps.tolist(), values.tolist(), strict=True):
+            out[k] = ns, ImuSample(stamp=ns * 1e-9, frame_id=frame,
+                                   orientation=tuple(v[0:4]),
+                                   orientation_covariance=tuple(v[4:13]),
+                                   angular_velocity=tuple(v[13:16]),
+                                   linear_acceleration=tuple(v[25:28]))
+    return out
 
 
 def _toggle_slash(topic: str) -> str:

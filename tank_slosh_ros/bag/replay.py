@@ -5,9 +5,10 @@ fill, steering and speed before the IMU sample), exactly as the live node would 
 with no transport delay.  Between inputs ``Estimator.check_stale`` is called on the node's
 status clock (``node.status_rate`` in stamp time), so gaps in the IMU produce the node's
 STALE changes.  Every accepted IMU sample gives one row of the output table and the node's
-outputs ``/slosh/wrench``, ``/rollover/ltr`` and ``/rollover/ttr``; every level change gives
-one ``/rollover/status``.  The result bag holds the input bag's messages (converted to CDR
-for ROS 1 bags) and these outputs, each output logged at its IMU message's log time.
+outputs ``/slosh/wrench``, ``/rollover/ltr`` and ``/rollover/ttr`` (written from the table
+once the bag is read); every level change gives one ``/rollover/status``.  The result bag
+holds the input bag's messages (converted to CDR for ROS 1 bags) and these outputs, each
+output logged at its IMU message's log time.
 
 Everything is built in a hidden temporary folder beside ``OUT/<bag name>`` and renamed onto
 it at the end, so a failed or interrupted replay leaves no half-written output.
@@ -93,6 +94,8 @@ class ReplayResult:
         errors: The first error the estimator raised per input role, if any.
         ros1: Whether the source is a ROS 1 bag.
         skipped: Input topics not copied into the result bag, with message counts.
+        stamp_ns: Exact header stamp of each row, ns (int64).
+        log_ns: Log time of each row's IMU message, ns (int64).
     """
 
     name: str
@@ -105,10 +108,11 @@ class ReplayResult:
     errors: dict[str, str] = field(default_factory=dict)
     ros1: bool = False
     skipped: dict[str, int] = field(default_factory=dict)
+    stamp_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    log_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 def run_estimator(config: Config, bag: InputBag, *,
-                  on_output: Callable[[Any, int, int], None] | None = None,
                   on_status: Callable[[Any, int, int], None] | None = None,
                   copy: Copy | None = None, progress: bool = False,
                   estimator: Any = None) -> ReplayResult:
@@ -117,10 +121,9 @@ def run_estimator(config: Config, bag: InputBag, *,
     Args:
         config: The vehicle configuration.
         bag: The open input bag.
-        on_output: Called with each ``EstimatorOutput`` of an accepted IMU sample, that
-            message's log time and its exact header stamp (ns).
-        on_status: Called the same way with each output whose level changed (a STALE
-            change from the status clock: log time and stamp are the tick's).
+        on_status: Called with each ``EstimatorOutput`` whose level changed, its IMU
+            message's log time and exact header stamp (ns) (a STALE change from the status
+            clock: log time and stamp are the tick's).
         copy: Given every message of the bag (``reader.InputBag.events``).
         progress: Show a tqdm bar over the inputs.
         estimator: The estimator to feed, with the ``Estimator`` interface and no history;
@@ -137,7 +140,7 @@ def run_estimator(config: Config, bag: InputBag, *,
     if estimator is None:
         estimator = Estimator(config)
     with _collection_paused():
-        return _run(estimator, config, bag, on_output=on_output, on_status=on_status,
+        return _run(estimator, config, bag, on_status=on_status,
                     copy=copy, progress=progress)
 
 
@@ -160,13 +163,14 @@ def _collection_paused() -> Iterator[None]:
 
 
 def _run(estimator: Any, config: Config, bag: InputBag, *,
-         on_output: Callable[[Any, int, int], None] | None,
          on_status: Callable[[Any, int, int], None] | None,
          copy: Copy | None, progress: bool) -> ReplayResult:
     """``run_estimator``'s loop, with the estimator made."""
     events, bad = bag.events(copy)
     period = 1.0 / float(config.params.get('node.status_rate', 10.0))
     rows: list[tuple] = []
+    stamps: list[int] = []
+    logs: list[int] = []
     fills: list[tuple[float, ...]] = []
     changes: list[tuple[float, int, str]] = []
     counts = {'imu': 0, 'steering': 0, 'speed': 0, 'fill': 0, 'imu_rejected': 0}
@@ -217,12 +221,12 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
             counts['imu_rejected'] += 1
             continue
         f, m = out.force, out.moment
-        rows.append((event.stamp_ns, out.ltr, out.ttr, out.predicted_peak_ltr, out.roll,
+        rows.append((out.ltr, out.ttr, out.predicted_peak_ltr, out.roll,
                      out.lateral_acceleration, f[0], f[1], f[2], m[0], m[1], m[2],
                      int(out.level), float(out.imu_only)))
-        fills.append(tuple(out.fills))
-        if on_output is not None:
-            on_output(out, event.log_ns, event.stamp_ns)
+        stamps.append(event.stamp_ns)
+        logs.append(event.log_ns)
+        fills.append(out.fills)
         if out.level_changed:
             changes.append((out.stamp, int(out.level), out.reason))
             if on_status is not None:
@@ -232,16 +236,17 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
         why = health.get('imu', {}).get('message', '') or 'no reason given'
         raise BagError(f'the estimator accepted none of the {counts["imu"]} IMU samples '
                        f'({why})')
-    table = _columns(rows, fills)
-    return ReplayResult(name=bag_name(bag.path), source=str(bag.path), table=table,
-                        changes=changes, counts=counts, missing=list(bag.missing),
-                        health=health, errors=errors, ros1=bag.ros1)
+    ns = np.array(stamps, dtype=np.int64)
+    return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
+                        table=_columns(ns, rows, fills), changes=changes, counts=counts,
+                        missing=list(bag.missing), health=health, errors=errors, ros1=bag.ros1,
+                        stamp_ns=ns, log_ns=np.array(logs, dtype=np.int64))
 
 
-def _columns(rows: list[tuple], fills: list[tuple[float, ...]]) -> dict[str, np.ndarray]:
-    # rows[k][0] is the exact stamp in ns: t from the first estimate without float loss.
-    ns = np.array([r[0] for r in rows], dtype=np.int64)
-    data = np.array([r[1:] for r in rows], dtype=float).reshape(len(rows), len(COLUMNS) - 2)
+def _columns(ns: np.ndarray, rows: list[tuple], fills: list[tuple[float, ...]]
+             ) -> dict[str, np.ndarray]:
+    # t from the exact stamps in ns, without float loss.
+    data = np.array(rows, dtype=float).reshape(len(rows), len(COLUMNS) - 2)
     out = {'stamp': ns * 1e-9, 't': (ns - (ns[0] if len(ns) else 0)) * 1e-9}
     out.update((name, data[:, k]) for k, name in enumerate(COLUMNS[2:]))
     for name in _INTEGER_COLUMNS:            # written as 0, 1, 2 rather than 0.0, 1.0, 2.0
@@ -331,9 +336,9 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
     with staged_output(out_dir, name, overwrite=options.overwrite) as tmp:
         with InputBag(path, typestore=store, inputs=options.inputs) as bag:
             with outputs.ResultBag(tmp / f'{name}_result', bag, config) as result:
-                replay = run_estimator(config, bag, on_output=result.write_output,
-                                       on_status=result.write_status, copy=result,
+                replay = run_estimator(config, bag, on_status=result.write_status, copy=result,
                                        progress=options.progress, estimator=estimator)
+                result.write_outputs(replay)
             replay.skipped = dict(result.skipped)
         outputs.write_products(tmp, replay, config, table_format=options.table_format,
                                plots=options.plots)

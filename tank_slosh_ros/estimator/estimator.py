@@ -141,8 +141,9 @@ class Estimator:
         self.reset()
 
     def _use_liquid(self) -> None:
-        """The kernels' view of the current liquid and load models (after a fill change)."""
-        self._kargs = self.liquid.kernel_args + self.load.kernel_args
+        """The kernels' arguments for the current liquid and load models (after a fill change)."""
+        self._kargs = (*self.liquid.kernel_args, *self.load.kernel_args, self._cp, self._inp,
+                       self._st, self._out, self._aux)
         self._cp[_kernels.CP_AXIS] = self.load.mass_centre_x
         self._cp[_kernels.CP_H_MAX] = self.liquid.h_max
 
@@ -227,8 +228,9 @@ class Estimator:
         """Take one IMU sample; the new estimate, or ``None`` if the sample was rejected."""
         self._received += 1
         stamp = sample.stamp
-        if isinstance(stamp, bool) or not isinstance(stamp, (int, float)) \
-                or not math.isfinite(stamp) or stamp <= 0.0:
+        if not (type(stamp) is float and 0.0 < stamp < math.inf) and (
+                isinstance(stamp, bool) or not isinstance(stamp, (int, float))
+                or not math.isfinite(stamp) or stamp <= 0.0):
             self._reject('bad_stamp', f'IMU stamp {stamp!r} is not a time > 0 s')
             return None
         if self._frame and sample.frame_id != self._frame:
@@ -271,8 +273,7 @@ class Estimator:
         accel = self.speed.rate if speed_ok else 0.0
         self._inp[:] = (ax, ay, az, gx, gy, gz, *quat, stamp, dt, float(first), speed, accel)
         # Steps 1-4 of the module docstring in one compiled call (_kernels.imu_step).
-        flags = _kernels.imu_step(*self._kargs, self._cp, self._inp, self._st, self._out,
-                                  self._aux)
+        flags = _kernels.imu_step(*self._kargs)
         aux = self._aux.tolist()
         if not flags & _kernels.ACCEPTED:
             norm, angle = aux[_kernels.AUX_G_NORM], aux[_kernels.AUX_G_ANGLE]
@@ -311,7 +312,7 @@ class Estimator:
             ttr=ttr, predicted_peak_ltr=peak, roll=roll,
             lateral_acceleration=aux[_kernels.AUX_LATERAL], level=level, level_changed=changed,
             reason=reason, imu_only=not fresh, fills=self.liquid.fills,
-            liquid_cg=tuple((cg[2 * i], cg[2 * i + 1]) for i in range(len(cg) // 2)),
+            liquid_cg=tuple(zip(cg[0::2], cg[1::2], strict=True)),
             free_surface_angle=tuple(aux[_kernels.AUX_THETA:]),
             ltr_groups=tuple(vals[7:7 + ng]))
         self._last_output = out
