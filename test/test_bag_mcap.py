@@ -79,6 +79,18 @@ def test_chunk_copy_gives_the_messages_and_table_of_the_message_path(both_paths)
     assert counts == {t: sum(1 for r in a if r[0] == t) for t in counts}
 
 
+def test_validate_reads_the_same_truth_from_chunks(drive, tmp_path):
+    reports = []
+    for name, forced in (('chunks', False), ('messages', True)):
+        with pytest.MonkeyPatch.context() as mp:
+            if forced:
+                mp.setattr(mcap_chunks, 'indexed_mcap', lambda reader: None)
+            assert main(['validate', str(drive), '--config', str(CONFIG), '--out',
+                         str(tmp_path / name), '--no-plots']) == 0
+        reports.append((tmp_path / name / drive.name / 'report.json').read_bytes())
+    assert reports[0] == reports[1] and b'"lead_min": ' in reports[0]
+
+
 def test_a_result_bag_replays_again_with_its_outputs_replaced(both_paths, tmp_path):
     fast, _ = both_paths
     again = _replay(_result_file(fast).parent, tmp_path)

@@ -31,11 +31,13 @@ import csv
 import gc
 import hashlib
 import io
+import itertools
 import math
 import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,14 +88,24 @@ def _content_key(path: str) -> str | None:
 def warm(config_paths: Sequence[str]) -> None:
     """Build one ``Estimator`` per distinct configuration in this process (module docstring).
 
+    The bag tools are readied too: their modules imported and the shared ROS 2 Jazzy type
+    store built (every replay writes its outputs with it), which otherwise costs a process's
+    first bag ~0.3 s (rosbags imports the type stores of every ROS 2 release to build one).
+
     Warming only saves time: a configuration that cannot be read or built, or any failure
     here, is skipped, and the jobs of that configuration then report the error themselves.
 
     Args:
         config_paths: Configuration files (repeats and already warm ones cost a file read).
     """
+    import rosbags.highlevel  # noqa: F401  (imported here for its cost)
+
+    from tank_slosh_ros.bag import mcap_chunks, outputs, validate  # noqa: F401  (likewise)
+    from tank_slosh_ros.bag.typestore import shared_typestore
     from tank_slosh_ros.config import load_config
     from tank_slosh_ros.estimator import Estimator, ImuSample
+
+    shared_typestore()
 
     for path in dict.fromkeys(config_paths):
         key = _content_key(path)
@@ -240,35 +252,55 @@ def _run_here_and_in_pool(ordered: Sequence[Job], extra: int, configs: Sequence[
                           done: Callable[[dict], None]) -> None:
     """Run ``ordered`` in this process and ``extra`` forked workers, each taking the next job.
 
-    This process is one of the ``--jobs N`` workers: it is warm already, where a new worker's
-    first job costs ~0.2 s more (measured; its first touch of the inherited memory).  The pool
-    holds two jobs per worker so that none waits for this process to hand it the next one;
-    finished pool jobs are collected between this process's own.  BLAS runs on one thread
-    here as in the workers (module docstring).
+    This process is one of the ``--jobs N`` workers, warm already (``warm``), as the forked
+    workers are from it.  A feeder
+    thread, asleep on the workers' futures, hands a worker its next job as soon as it returns
+    one: no worker waits for this process to come back between its own jobs, and none holds a
+    second job at the end that this process could have run.  The workers are forked by the
+    first submissions, made here before the feeder starts (a fork beside a running thread
+    could copy a lock that thread holds).  BLAS runs on one thread here as in the workers
+    (module docstring).
     """
     from threadpoolctl import threadpool_limits
 
     queue = iter(ordered)
-    pending: set[Future] = set()
+    lock = threading.Lock()
+
+    def take() -> Job | None:
+        with lock:
+            return next(queue, None)
+
+    def report(row: dict) -> None:
+        with lock:
+            done(row)
+
+    failures: list[BaseException] = []
     with threadpool_limits(limits=1, user_api='blas'), ProcessPoolExecutor(
             max_workers=extra, initializer=_init_worker, initargs=(configs,)) as pool:
+        running = {pool.submit(run_job, job) for job in itertools.islice(queue, extra)}
 
-        def refill() -> None:
-            for future in [f for f in pending if f.done()]:
-                pending.discard(future)
-                done(future.result())
-            while len(pending) < 2 * extra:
-                job = next(queue, None)
-                if job is None:
-                    return
-                pending.add(pool.submit(run_job, job))
+        def feed() -> None:
+            nonlocal running
+            try:
+                while running:
+                    finished, running = wait(running, return_when=FIRST_COMPLETED)
+                    for future in finished:
+                        report(future.result())
+                        job = take()
+                        if job is not None:
+                            running.add(pool.submit(run_job, job))
+            except BaseException as exc:       # a worker died: raised in this thread below
+                failures.append(exc)
 
-        refill()
-        for job in queue:
-            done(run_job(job))
-            refill()
-        for future in as_completed(pending):
-            done(future.result())
+        feeder = threading.Thread(target=feed, name='fleet-feeder', daemon=True)
+        feeder.start()
+        try:
+            while (job := take()) is not None:
+                report(run_job(job))
+        finally:
+            feeder.join()
+    if failures:
+        raise failures[0]
 
 
 def _size(path: str) -> int:
