@@ -245,12 +245,15 @@ class Estimator:
             self._reject('malformed', 'IMU sample: linear_acceleration and angular_velocity '
                                       'need 3 numbers, orientation_covariance 9')
             return None
-        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)
+        # (A finite sum means all finite; an infinite one may still be an overflow.)
+        if not math.isfinite(ax + ay + az + gx + gy + gz) and not (
+                math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)
                 and math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)):
             self._reject('non_finite', 'IMU sample with non-finite angular_velocity or '
                                        'linear_acceleration')
             return None
-        when = self._check_time(stamp)
+        dt = stamp - self._stamp     # NaN before the first sample
+        when = 'next' if 0.0 < dt <= self._timeout else self._check_time(stamp)
         if when in ('duplicate', 'backwards'):
             self._reject(when, f'IMU stamp {stamp:.6f} s is {when} (last {self._stamp:.6f} s)')
             return None
@@ -258,7 +261,8 @@ class Estimator:
             self.reset()
             when = 'first'
         first = when == 'first'
-        dt = 0.0 if first else stamp - self._stamp
+        if first:
+            dt = 0.0
         quat = (0.0, 0.0, 0.0, 0.0, 0.0)   # x, y, z, w and "use it"
         unreadable = False
         if cov0 != -1.0:
