@@ -22,6 +22,7 @@ from test_bag_helpers import CONFIG, synth_bag
 from tank_slosh_ros.bag import mcap_chunks, topics
 from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_float64, encode_float64_many
 from tank_slosh_ros.bag.mcap_chunks import Chunk, message_records
+from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.cli import main
 
 
@@ -181,6 +182,20 @@ def test_with_channels_drops_renumbers_and_closes_gaps():
     assert only.body == message_records(np.array([1, 2], dtype=np.uint64),
                                         [(5, np.full((2, 3), 2, np.uint8))]).body
     assert records.with_channels({1: 1, 2: 2}) is records
+
+
+def test_messages_the_indexes_leave_out_are_found_and_damage_is_an_error():
+    records = message_records(np.array([1, 2, 3], dtype=np.uint64),
+                              [(4, np.full((3, 2), 7, np.uint8))])
+    schema = b'\x03' + struct.pack('<Q', 3) + b'abc'
+    body = schema + records.body
+    indexed = records.offset[[0, 2]] + len(schema)             # the middle one not indexed
+    chunk = mcap_chunks._checked(body, indexed, 0, 'chunk')
+    assert chunk.body == records.body and chunk.log_time.tolist() == [1, 2, 3]
+    with pytest.raises(BagError, match='overruns'):
+        mcap_chunks._checked(body[:-1], indexed[:1], 0, 'chunk')    # the last record cut
+    with pytest.raises(BagError, match='not a message'):
+        mcap_chunks._checked(body, np.array([0]), 0, 'chunk')       # points at the schema
 
 
 finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)

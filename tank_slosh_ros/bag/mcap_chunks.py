@@ -17,7 +17,7 @@ summary's "Chunk Index" (``0x08``) records point at both.  Their byte offsets ar
 ``rosbags`` (``McapReader.chunks``).
 
 Applies to a ROS 2 bag of one MCAP file with a summary and message indexes, not compressed
-per message (``indexed_chunks`` says ``None`` otherwise, and the bag is read message by
+per message (``indexed_mcap`` says ``None`` otherwise, and the bag is read message by
 message).
 """
 
@@ -53,7 +53,7 @@ _ENTRY = np.dtype([('log_time', '<u8'), ('offset', '<u8')])
 
 @dataclass(frozen=True)
 class Chunk:
-    """The message records of one chunk, uncompressed, in record order.
+    """The message records of one chunk, uncompressed, in record order (a block to write).
 
     Attributes:
         body: The chunk's records: exactly its message records, back to back (other records
@@ -62,7 +62,8 @@ class Chunk:
         log_time: ``(n,)`` uint64 log time, ns (the record's own).
         offset: ``(n,)`` int64 start of each record in ``body``, increasing.
         size: ``(n,)`` int64 bytes of each record (op and length included).
-        file_offset: Where the chunk record starts in its file (ties in log order).
+        file_offset: Where the chunk record starts in its file (ties in log order); 0 for
+            records made here (``message_records``).
     """
 
     body: bytes
@@ -238,27 +239,63 @@ def _decompress(data: bytes, compression: str, size: int, where: str) -> bytes:
 
 
 def _checked(body: bytes, offset: np.ndarray, file_offset: int, where: str) -> Chunk:
-    """The chunk's message records at ``offset`` (sorted), each checked against ``body``."""
+    """The chunk's message records, each checked against ``body``.
+
+    Those the message indexes point at (``offset``, sorted), and any message record among the
+    others between them (a writer may index only some channels; rosbags, which scans the
+    chunk, would read them too).  The other records (rosbags puts Schema and Channel records
+    into the first chunk) are left out: the result bag writes its own.
+    """
     buf = np.frombuffer(body, dtype=np.uint8)
+    size = _record_sizes(buf, offset, where)
+    unindexed = _messages_between(body, offset, offset + size, where)
+    if unindexed:
+        offset = np.sort(np.concatenate((offset, unindexed))).astype(np.int64)
+        size = _record_sizes(buf, offset, where)
     n = len(offset)
-    if n and (offset[0] < 0 or offset[-1] + _HEAD + _FIELDS > len(buf)
-              or np.any(np.diff(offset) < _HEAD + _FIELDS)):
-        raise BagError(f'cannot read: message index of {where} points outside its records')
-    if n and np.any(buf[offset] != _MESSAGE_OP):
-        raise BagError(f'cannot read: message index of {where} points at a record that is '
-                       f'not a message')
-    length = _gather(buf, offset + 1, '<u8').astype(np.int64) if n else offset
-    size = length + _HEAD
-    ends = offset + size
-    if n and (np.any(length < _FIELDS) or np.any(ends[:-1] > offset[1:])
-              or ends[-1] > len(buf) or np.any(length < 0)):
-        raise BagError(f'cannot read: a message record of {where} overruns the next record')
     channel = _gather(buf, offset + _HEAD, '<u2') if n else np.zeros(0, dtype=np.uint16)
     log_time = _gather(buf, offset + _HEAD + 6, '<u8') if n else np.zeros(0, dtype=np.uint64)
-    # Other records between the messages (rosbags puts Schema and Channel records into the
-    # first chunk) are left out: the result bag writes its own.
     chunk = Chunk(body, channel, log_time, offset, size, file_offset)
     return chunk.with_channels({int(c): int(c) for c in np.unique(channel)})
+
+
+def _record_sizes(buf: np.ndarray, offset: np.ndarray, where: str) -> np.ndarray:
+    """Bytes of the message records at ``offset`` (sorted), checked to be such and apart."""
+    if not len(offset):
+        return np.zeros(0, dtype=np.int64)
+    if offset[0] < 0 or offset[-1] + DATA_OFFSET > len(buf) \
+            or np.any(np.diff(offset) < DATA_OFFSET):
+        raise BagError(f'cannot read: message index of {where} points outside its records')
+    if np.any(buf[offset] != _MESSAGE_OP):
+        raise BagError(f'cannot read: message index of {where} points at a record that is '
+                       f'not a message')
+    length = _gather(buf, offset + 1, '<u8').astype(np.int64)
+    ends = offset + length + _HEAD
+    if np.any(length < _FIELDS) or np.any(ends[:-1] > offset[1:]) or ends[-1] > len(buf):
+        raise BagError(f'cannot read: a message record of {where} overruns the next record')
+    return length + _HEAD
+
+
+def _messages_between(body: bytes, offset: np.ndarray, ends: np.ndarray, where: str
+                      ) -> list[int]:
+    """Offsets of message records in the gaps between the records ``[offset, ends)``.
+
+    Each gap is walked record by record (op ``uint8``, length ``uint64``); it must hold whole
+    records.
+    """
+    found: list[int] = []
+    for a, b in zip(np.r_[0, ends].tolist(), np.r_[offset, len(body)].tolist(), strict=True):
+        pos = a
+        while pos < b:
+            if pos + _HEAD > b:
+                raise BagError(f'cannot read: a record of {where} is cut short')
+            (length,) = _U64.unpack_from(body, pos + 1)
+            if pos + _HEAD + length > b:
+                raise BagError(f'cannot read: a record of {where} overruns the next record')
+            if body[pos] == _MESSAGE_OP:
+                found.append(pos)
+            pos += _HEAD + length
+    return found
 
 
 def indexed_mcap(reader: Any) -> IndexedMcap | None:
