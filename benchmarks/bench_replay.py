@@ -154,7 +154,7 @@ def main() -> list[Row]:
               f'{tool_rate:10.0f}')
         print(f'{"estimator updates alone (decoded inputs)":44s} {t_est:8.3f} '
               f'{n_imu / t_est:10.0f}')
-        print(f'{"replay end to end, CPU time (one thread)":44s} {c_replay:8.3f} '
+        print(f'{"replay end to end, CPU time of the process":44s} {c_replay:8.3f} '
               f'{n_imu / c_replay:10.0f}')
         print(f'replay / baseline {replay_rate / read_rate:.2f}x (target >= 0.5x), '
               f'{replay_rate:.0f} IMU msg/s wall, {n_imu / c_replay:.0f} by CPU time '
