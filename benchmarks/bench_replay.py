@@ -4,7 +4,9 @@
    (``replay.replay_bag`` without plots: read, decode, sort, estimator, result bag, table,
    summary).  Baseline, measured in the same run: reading and deserialising every message of
    the same bag with rosbags' ``AnyReader`` and nothing else.  Targets: replay at >= 0.5x the
-   baseline's IMU messages per second, and >= 20,000 IMU messages/s.  The breakdown shows
+   baseline's IMU messages per second, and >= 20,000 IMU messages/s on one core (by wall time,
+   and by the process's CPU time, which other users of a shared machine do not inflate; every
+   figure the best of three runs).  The breakdown shows
    where the time goes: the same replay with a trivial estimator stand-in (``_Constant``, only
    here: the bag tooling's own cost), and the estimator's ``update_*`` calls alone on the
    decoded inputs.
