@@ -70,6 +70,8 @@ def test_chunk_copy_gives_the_messages_and_table_of_the_message_path(both_paths)
         assert (fast / name).read_bytes() == (slow / name).read_bytes(), name
     a, b = _records(_result_file(fast)), _records(_result_file(slow))
     assert a == b
+    meta = [_result_file(f).parent / 'metadata.yaml' for f in (fast, slow)]
+    assert meta[0].read_bytes() == meta[1].read_bytes()     # counts, start, duration
     assert {t for t, *_ in a} >= {topics.OUT_WRENCH, topics.OUT_LTR, topics.OUT_TTR,
                                   topics.OUT_STATUS, '/imu/data'}
     # rosbags reads the copy in log order with its metadata.yaml's counts.
