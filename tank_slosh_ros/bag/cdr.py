@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ['DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
+__all__ = ['FLOAT64_SIZE', 'DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
            'encode_float64', 'encode_float64_many', 'read_float64', 'read_imu', 'read_imu_block',
            'read_odometry_speed', 'read_twist_stamped_speed', 'read_wrench_stamped']
 
@@ -212,6 +212,8 @@ def encode_float64(value: float) -> bytes:
 
 _FLOAT64 = np.dtype({'names': ['head', 'data'], 'formats': [('u1', 4), '<f8'],
                      'offsets': [0, _OFFSET], 'itemsize': _OFFSET + 8})
+FLOAT64_SIZE = _FLOAT64.itemsize
+"""Bytes of a ``std_msgs/Float64`` in CDR."""
 
 
 def encode_float64_many(values: np.ndarray) -> np.ndarray:
@@ -246,6 +248,11 @@ class WrenchEncoder:
         return self._struct.pack(_LE_HEADER, sec, nanosec, len(self._text), self._text,
                                  float(force[0]), float(force[1]), float(force[2]),
                                  float(torque[0]), float(torque[1]), float(torque[2]))
+
+    @property
+    def size(self) -> int:
+        """Bytes of one message."""
+        return self._struct.size
 
     def encode_many(self, stamp_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
         """``encode`` of each row, as ``(n, size)`` uint8.

@@ -15,7 +15,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tank_slosh_ros.bag import topics
-from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_diagnostic_array, encode_float64_many
+from tank_slosh_ros.bag.cdr import (
+    FLOAT64_SIZE,
+    WrenchEncoder,
+    encode_diagnostic_array,
+    encode_float64_many,
+)
 from tank_slosh_ros.bag.mcap_chunks import message_records
 from tank_slosh_ros.bag.messages import rollover_fields
 from tank_slosh_ros.bag.typestore import BagError, shared_typestore
@@ -166,20 +171,17 @@ class ResultBag:
         their own, encoded a block at a time.
         """
         self._flush()
-        tab = replay.table
-        n = len(replay.stamp_ns)
-        wrench = np.column_stack([tab[f'force_{a}'] for a in 'xyz']
-                                 + [tab[f'moment_{a}'] for a in 'xyz']) if n else np.zeros((0, 6))
-        ids = self._ids
-        messages = [(ids[topics.OUT_WRENCH], self._wrench.encode_many(replay.stamp_ns, wrench)),
-                    (ids[topics.OUT_LTR], encode_float64_many(tab['ltr'])),
-                    (ids[topics.OUT_TTR], encode_float64_many(tab['ttr']))]
-        row_size = sum(_MESSAGE_RECORD + data.shape[1] for _, data in messages)
+        tab, ids, encoder = replay.table, self._ids, self._wrench
+        wrench = [tab[f'force_{a}'] for a in 'xyz'] + [tab[f'moment_{a}'] for a in 'xyz']
+        row_size = 3 * _MESSAGE_RECORD + encoder.size + 2 * FLOAT64_SIZE
         step = max(1, _CHUNK_BYTES // row_size)
-        for start in range(0, n, step):
+        for start in range(0, len(replay.stamp_ns), step):
             part = slice(start, start + step)
-            self._writer.copy_chunk(message_records(
-                replay.log_ns[part], [(cid, data[part]) for cid, data in messages]))
+            self._writer.copy_chunk(message_records(replay.log_ns[part], [
+                (ids[topics.OUT_WRENCH], encoder.encode_many(
+                    replay.stamp_ns[part], np.column_stack([c[part] for c in wrench]))),
+                (ids[topics.OUT_LTR], encode_float64_many(tab['ltr'][part])),
+                (ids[topics.OUT_TTR], encode_float64_many(tab['ttr'][part]))]))
 
     def write_status(self, out: Any, log_ns: int, stamp_ns: int) -> None:
         """``/rollover/status`` of a level change (log time and stamp in ns)."""
