@@ -367,20 +367,17 @@ class InputBag:
                 stamp, sample = raw
                 return Event(sample.stamp, IMU, seq, sample, ns, stamp)
             fields = cdr.read_imu(raw) if fast['imu'] else None
-            if fields is None:
-                msg = decode(conn, raw)
-                q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-                stamp, frame = _stamp_ns(msg.header), msg.header.frame_id
-                orientation = (q.x, q.y, q.z, q.w)
-                covariance = tuple(msg.orientation_covariance.tolist())
-                angular, linear = (w.x, w.y, w.z), (a.x, a.y, a.z)
-            else:
+            if fields is not None:
                 stamp, frame, v = fields
-                orientation, covariance = v[0:4], v[4:13]
-                angular, linear = v[13:16], v[25:28]
-            sample = ImuSample(stamp=stamp * 1e-9, frame_id=frame, orientation=orientation,
-                               orientation_covariance=covariance, angular_velocity=angular,
-                               linear_acceleration=linear)
+                return Event(stamp * 1e-9, IMU, seq, _imu_sample(stamp, frame, v), ns, stamp)
+            msg = decode(conn, raw)
+            q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+            stamp = _stamp_ns(msg.header)
+            sample = ImuSample(stamp=stamp * 1e-9, frame_id=msg.header.frame_id,
+                               orientation=(q.x, q.y, q.z, q.w),
+                               orientation_covariance=tuple(msg.orientation_covariance.tolist()),
+                               angular_velocity=(w.x, w.y, w.z),
+                               linear_acceleration=(a.x, a.y, a.z))
             return Event(sample.stamp, IMU, seq, sample, ns, stamp)
 
         def steering_float(conn, raw, ns, seq):
@@ -488,12 +485,15 @@ def _imu_samples(chunk: Chunk, at: np.ndarray) -> list[bytes | tuple[int, ImuSam
             continue
         stamps, frame, values = block
         for k, ns, v in zip(rows.tolist(), stamps.tolist(), values.tolist(), strict=True):
-            out[k] = ns, ImuSample(stamp=ns * 1e-9, frame_id=frame,
-                                   orientation=tuple(v[0:4]),
-                                   orientation_covariance=tuple(v[4:13]),
-                                   angular_velocity=tuple(v[13:16]),
-                                   linear_acceleration=tuple(v[25:28]))
+            out[k] = ns, _imu_sample(ns, frame, v)
     return out
+
+
+def _imu_sample(stamp_ns: int, frame: str, v: Sequence[float]) -> ImuSample:
+    """The sample of ``cdr.read_imu``'s stamp (ns), frame and 37 doubles (in message order)."""
+    return ImuSample(stamp=stamp_ns * 1e-9, frame_id=frame, orientation=tuple(v[0:4]),
+                     orientation_covariance=tuple(v[4:13]), angular_velocity=tuple(v[13:16]),
+                     linear_acceleration=tuple(v[25:28]))
 
 
 def _toggle_slash(topic: str) -> str:
