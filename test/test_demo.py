@@ -184,13 +184,21 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
     with AnyReader([out / 'result']) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         wrench = [c for c in reader.connections if c.topic == '/slosh/wrench']
-        logged = [t for _, t, _ in reader.messages(wrench)]
+        heads = [(t, reader.deserialize(data, c.msgtype).header.stamp)
+                 for c, t, data in reader.messages(wrench)]
+    logged = np.array([t for t, _ in heads])
+    stamps = np.array([s.sec * 1_000_000_000 + s.nanosec for _, s in heads])
     assert set(counts) == {'/rollover/status', '/rollover/ltr', '/rollover/ttr',
                            '/slosh/wrench'}
     assert counts['/slosh/wrench'] == counts['/rollover/ltr'] == counts['/rollover/ttr'] > 0
-    # logged on the drive's clock: the per-sample outputs lie within the drive (the status
-    # also holds the monitor's STALE from before the drive started)
-    assert truth.origin_ns < logged[0] < logged[-1] < truth.origin_ns + (truth.t[-1] + 1) * 1e9
+    # logged on the drive's clock: each wrench at its receive time less the median latency,
+    # so log - stamp has median 0 and stays within the latency jitter between processes
+    # (milliseconds; 0.1 s allowed on a loaded machine).  A wall-clock log would be years off,
+    # a wrong drive origin seconds.  The first message may be logged a little before its own
+    # stamp when it came faster than the median (CI saw -34 us), so no strict bound at t = 0.
+    late = logged - stamps
+    assert abs(np.median(late)) < 1e6 and np.abs(late).max() < 1e8, late
+    assert truth.origin_ns <= stamps[0] < stamps[-1] < truth.origin_ns + (truth.t[-1] + 1) * 1e9
 
 
 def test_demo_short_drive_end_to_end(tmp_path: Path):
