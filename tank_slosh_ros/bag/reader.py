@@ -1,7 +1,8 @@
 """Read a bag's estimator inputs: ROS 2 (sqlite3, MCAP, with or without definitions) or ROS 1.
 
 ``rosbags.highlevel.AnyReader`` opens every kind; types come from the definitions the bag
-carries, and the chosen type store fills in what it lacks (old sqlite3 bags carry none).  The
+carries, and the chosen type store fills in what it lacks (old sqlite3 bags carry none), one
+store per set of definitions in a process (``typestore.bag_typestore``).  The
 input topics (``topics.InputTopics``) are checked against their expected types; the IMU
 topic must be present, steering, speed and fill may be missing (the estimator then runs
 IMU-only or on the configured fill).
@@ -13,6 +14,7 @@ they have.  AnyReader yields log (receive) order, so ``InputBag.events`` sorts.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sqlite3
 import struct
@@ -21,9 +23,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import MessageDefinitionFormat
 
 from tank_slosh_ros.bag import mcap_chunks, topics
-from tank_slosh_ros.bag.typestore import BagError
+from tank_slosh_ros.bag.typestore import BagError, bag_typestore
 from tank_slosh_ros.estimator.types import ImuSample
 
 if TYPE_CHECKING:
@@ -88,6 +92,22 @@ def read_errors() -> tuple[type[BaseException], ...]:
     return (AnyReaderError, Reader1Error, Reader2Error, SerdeError, TypesysError,
             sqlite3.Error, struct.error, EOFError, UnicodeDecodeError, IndexError, KeyError,
             ValueError, AssertionError)
+
+
+class _Reader(AnyReader):
+    """``AnyReader`` whose type store comes from ``typestore.bag_typestore`` (shared)."""
+
+    def _open(self) -> None:
+        assert self.stack
+        for reader in self.readers:
+            self.stack.enter_context(reader)
+        connections = [c for reader in self.readers for c in reader.connections]
+        definitions = tuple((c.msgtype, c.msgdef.format.name, c.msgdef.data, c.digest)
+                            for c in connections
+                            if c.msgdef.format != MessageDefinitionFormat.NONE)
+        self.typestore = bag_typestore(definitions, frozenset(c.msgtype for c in connections),
+                                       ros2=self.is2, default=self.default_typestore)
+        self.connections = connections
 
 
 def is_bag(path: Path) -> bool:
@@ -161,21 +181,18 @@ class InputBag:
         self.missing: list[str] = []
 
     def __enter__(self) -> InputBag:
-        from rosbags.highlevel import AnyReader
-
         if not self.path.exists():
             raise BagError(f'{self.path}: no such bag')
         if not is_bag(self.path):
             raise BagError(f'{self.path}: not a bag (a rosbag2 folder with metadata.yaml, '
                            f'or a {"/".join(BAG_SUFFIXES)} file)')
         try:
-            reader = AnyReader([self.path], default_typestore=self._default)
+            reader = _Reader([self.path], default_typestore=self._default)
             reader.open()
         except read_errors() as exc:
             raise BagError(f'cannot open: {_text(exc)}') from None
         self._reader = reader
         try:
-            self._complete_types()
             self._select()
         except BaseException:
             reader.close()
@@ -200,15 +217,6 @@ class InputBag:
     def connections(self) -> list[Connection]:
         """All connections of the bag."""
         return list(self._reader.connections)
-
-    def _complete_types(self) -> None:
-        store = self._reader.typestore
-        have = store.fielddefs
-        missing = {c.msgtype for c in self._reader.connections} - set(have)
-        if missing:
-            extra = {k: v for k, v in self._default.fielddefs.items() if k not in have}
-            if extra:
-                store.register(extra)
 
     def _select(self) -> None:
         by_topic: dict[str, list] = {}
@@ -484,16 +492,23 @@ def _imu_samples(chunk: Chunk, at: np.ndarray) -> list[bytes | tuple[int, ImuSam
                 out[k] = chunk.data(int(at[k]))
             continue
         stamps, frame, values = block
-        for k, ns, v in zip(rows.tolist(), stamps.tolist(), values.tolist(), strict=True):
-            out[k] = ns, _imu_sample(ns, frame, v)
+        # A field of every sample at a time: only the 19 doubles used become floats.
+        samples = map(ImuSample, (stamps * 1e-9).tolist(), itertools.repeat(frame),
+                      *(map(tuple, values[:, s].tolist()) for s in _IMU_FIELDS))
+        for k, ns, sample in zip(rows.tolist(), stamps.tolist(), samples, strict=True):
+            out[k] = ns, sample
     return out
+
+
+_IMU_FIELDS = (slice(0, 4), slice(4, 13), slice(13, 16), slice(25, 28))
+"""Where ``ImuSample``'s orientation, its covariance, the rate and the specific force are
+in ``cdr.read_imu``'s 37 doubles (message order; the rate's and the specific force's
+covariances are not used)."""
 
 
 def _imu_sample(stamp_ns: int, frame: str, v: Sequence[float]) -> ImuSample:
     """The sample of ``cdr.read_imu``'s stamp (ns), frame and 37 doubles (in message order)."""
-    return ImuSample(stamp=stamp_ns * 1e-9, frame_id=frame, orientation=tuple(v[0:4]),
-                     orientation_covariance=tuple(v[4:13]), angular_velocity=tuple(v[13:16]),
-                     linear_acceleration=tuple(v[25:28]))
+    return ImuSample(stamp_ns * 1e-9, frame, *(tuple(v[s]) for s in _IMU_FIELDS))
 
 
 def _toggle_slash(topic: str) -> str:

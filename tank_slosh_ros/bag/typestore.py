@@ -73,3 +73,67 @@ def shared_typestore(name: str = DEFAULT_TYPESTORE) -> Typestore:
         BagError: For an unknown store name.
     """
     return load_typestore(name)
+
+
+Definition = tuple[str, str, str, str]
+"""A connection's ``(msgtype, definition format name, definition text, digest)``."""
+
+
+@functools.lru_cache(maxsize=16)
+def bag_typestore(definitions: tuple[Definition, ...], msgtypes: frozenset[str], *,
+                  ros2: bool, default: Typestore | None) -> Typestore:
+    """The types of a bag whose connections carry ``definitions``, made once per process.
+
+    What ``rosbags.highlevel.AnyReader`` builds on every open (``AnyReader._open``, rosbags
+    0.11.9): every ``MSG`` or ``IDL`` definition parsed and registered in a new store, later
+    connections' types over earlier ones, each type's digest checked (RIHS01 for ROS 2, the
+    MD5 sum for ROS 1); ``default``'s types when no connection has a definition.  Then the
+    ``default`` types the bag lacks are added when one of ``msgtypes`` is not defined (an old
+    sqlite3 bag without definitions, a ROS 1 bag's custom type).  The drives of a fleet
+    carry the same definitions: their reading shares one store, with the (de)serialisers it
+    has compiled (~10 ms an open and ~9 ms a type's first deserialisation on a new store).
+    Nothing may register into the store returned.
+
+    Args:
+        definitions: Of every connection with a definition, in the bag's order.
+        msgtypes: The types of all connections.
+        ros2: Whether the bag is ROS 2 (digests are RIHS01 hashes, else MD5 sums).
+        default: The store for what the bag does not define.
+
+    Raises:
+        rosbags.highlevel.AnyReaderError: A digest that does not match its definition, or
+            no definitions and no ``default``.
+        rosbags.typesys.TypesysError: A definition that does not parse.
+    """
+    from rosbags.highlevel import AnyReaderError
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    types: dict = {}
+    digests: dict[str, str] = {}
+    sep = '=' * 80 + '\n'
+    for msgtype, fmt, text, digest in definitions:
+        if fmt == 'MSG':
+            types.update(get_types_from_msg(text, msgtype))
+        elif text.startswith(f'{sep}IDL: '):   # several IDL files, each under a header line
+            for part in text.split(sep)[1:]:
+                types.update(get_types_from_idl(part.split('\n', 1)[1]))
+        else:
+            types.update(get_types_from_idl(text))
+        if digest:
+            digests[msgtype] = digest
+    if not definitions and msgtypes:
+        if default is None:
+            raise AnyReaderError('Bag contains no type definitions. Instantiate AnyReader '
+                                 'with a default_typestore argument.')
+        types.update(default.fielddefs)
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    for msgtype, digest in digests.items():
+        have = store.hash_rihs01(msgtype) if ros2 else store.generate_msgdef(msgtype)[1]
+        if have != digest:
+            raise AnyReaderError(f'Message type {msgtype!r} hash mismatch {have} != {digest}')
+    if default is not None and not msgtypes <= set(store.fielddefs):
+        extra = {k: v for k, v in default.fielddefs.items() if k not in store.fielddefs}
+        if extra:
+            store.register(extra)
+    return store
