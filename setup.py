@@ -33,6 +33,7 @@ setup(
         'numba>=0.60',
         'rosbags>=0.11.9',          # bag.mcap and bag.mcap_chunks use its MCAP internals
         'ruamel.yaml.clib>=0.2.8',  # rosbags' metadata.yaml through the C loader (faster)
+        'orjson>=3.12',             # the table's floats (bag.outputs._csv_rows: its layout)
         'tqdm>=4.66',
         'dask[distributed]>=2024.1',
         'threadpoolctl>=3.1',

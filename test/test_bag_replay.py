@@ -1,6 +1,7 @@
 """``tank-slosh replay``: outputs, stamp order, determinism, ROS 1 and definition-less bags."""
 
 import json
+import math
 import sqlite3
 import subprocess
 import sys
@@ -252,23 +253,43 @@ def test_imu_gap_goes_stale_on_the_status_clock(tmp_path_factory):
     assert 3 in levels and levels[levels.index(3) + 1] != 3
 
 
-def test_table_csv_is_what_csv_writer_writes(tmp_path):
-    # write_table formats column blocks itself; the file must be csv.writer's, to the byte,
-    # over several blocks, with ints, inf and nan, and read back exactly (shortest repr).
+def test_table_csv_reads_back_exactly_with_repr_digits(tmp_path):
+    """write_table over several blocks: every double back bit for bit, in repr's digits.
+
+    Decimal(text) is the exact value the text denotes, so ``Decimal(cell) == Decimal(repr(v))``
+    says the cell has repr's (shortest round-trip) digits, whatever its layout.
+    """
     import csv
+    from decimal import Decimal
 
     from tank_slosh_ros.bag import outputs
 
     rng = np.random.default_rng(3)
     n = 2 * outputs._CSV_BLOCK + 17
-    table = {'stamp': 1.7e9 + np.arange(n) * 0.005, 'ltr': rng.normal(size=n),
+    wide = rng.normal(size=n) * 10.0 ** rng.integers(-30, 30, n)
+    wide[:12] = [0.0, -0.0, 1e-5, 2.5e-5, 9.99e-5, 1e-4, 1e16, 5e-324, 1.7976931348623157e308,
+                 -np.inf, 0.1, 1 / 3]
+    table = {'stamp': 1.7e9 + np.arange(n) * 0.005, 'ltr': rng.normal(size=n), 'wide': wide,
              'ttr': np.where(rng.random(n) < 0.5, np.inf, rng.random(n)),
              'level': rng.integers(0, 4, n), 'fill_0': np.full(n, np.nan)}
     written = outputs.write_table(tmp_path / 'table', table)
-    with (tmp_path / 'reference.csv').open('w', newline='', encoding='utf-8') as fh:
-        writer = csv.writer(fh)
-        writer.writerow(list(table))
-        writer.writerows(zip(*(v.tolist() for v in table.values()), strict=True))
-    assert written.read_bytes() == (tmp_path / 'reference.csv').read_bytes()
-    back = np.genfromtxt(written, delimiter=',', names=True)
+    data = written.read_bytes()
+    assert data.startswith(b'stamp,ltr,wide,ttr,level,fill_0\r\n') and data.endswith(b'\r\n')
+    assert data.count(b'\r\n') == n + 1 and b'\n' not in data.replace(b'\r\n', b'')
+    with written.open(newline='', encoding='utf-8') as fh:
+        rows = list(csv.reader(fh))[1:]
+    assert len(rows) == n
+    for k, (name, column) in enumerate(table.items()):
+        cells = [row[k] for row in rows]
+        if column.dtype.kind == 'i':
+            assert cells == [str(v) for v in column.tolist()], name
+            continue
+        back = np.array([float(c) for c in cells])
+        assert np.array_equal(back.view(np.int64), column.view(np.int64)), name   # bits
+        for cell, value in zip(cells, column.tolist(), strict=True):
+            if math.isfinite(value):
+                assert Decimal(cell) == Decimal(repr(value)), (cell, value)
+            else:
+                assert cell == repr(value)
+    back = np.genfromtxt(written, delimiter=',', names=True)   # as a user reads it
     assert np.array_equal(back['ltr'], table['ltr']) and np.array_equal(back['ttr'], table['ttr'])

@@ -1,8 +1,8 @@
 """What a replay writes: the result bag, the table, ``summary.json`` and the plots.
 
 Every file is deterministic for the same input: the result bag's log times come from the
-input bag, the JSON is written with sorted keys, the CSV with Python's shortest float repr,
-and the PNGs without a software or date stamp.
+input bag, the JSON is written with sorted keys, the CSV with each double's shortest
+round-trip digits, and the PNGs without a software or date stamp.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import orjson
 
 from tank_slosh_ros.bag import topics
 from tank_slosh_ros.bag.cdr import (
@@ -206,7 +207,7 @@ _CSV_BLOCK = 10_000
 
 def write_table(path: Path, table: dict[str, np.ndarray], *, table_format: str = 'csv'
                 ) -> Path:
-    """The output table as CSV (Python float repr) or Parquet; returns the file written."""
+    """The output table as CSV (``_csv_rows``) or Parquet; returns the file written."""
     names = list(table)
     if table_format == 'parquet':
         require_parquet()
@@ -220,16 +221,35 @@ def write_table(path: Path, table: dict[str, np.ndarray], *, table_format: str =
     if table_format != 'csv':
         raise BagError(f'unknown table format {table_format!r} (csv or parquet)')
     out = path.with_suffix('.csv')
-    # Numbers only, so no field needs quoting: each block of rows formatted a column at a time
-    # with repr and joined gives the bytes of csv.writer (``\r\n`` line ends) in two thirds of
-    # its time (the reprs of full-precision floats are most of a replay's table cost).
     n_rows = len(table[names[0]]) if names else 0
-    with out.open('w', newline='', encoding='utf-8') as fh:
-        fh.write(','.join(names) + '\r\n')
+    with out.open('wb') as fh:
+        fh.write((','.join(names) + '\r\n').encode())
         for start in range(0, n_rows, _CSV_BLOCK):
-            block = [map(repr, table[n][start:start + _CSV_BLOCK].tolist()) for n in names]
-            fh.write(''.join(','.join(row) + '\r\n' for row in zip(*block, strict=True)))
+            fh.write(_csv_rows([table[n][start:start + _CSV_BLOCK] for n in names]))
     return out
+
+
+def _csv_rows(columns: list[np.ndarray]) -> bytes:
+    """Rows of ``columns`` (at least one row) as CSV lines ending in CR LF (as csv.writer).
+
+    A float is written with the shortest digits that read back as the same double (the
+    digits of Python's ``repr``) by orjson, ~4x as fast as ``repr`` and a join (the table
+    was a sixth of a 30 s drive's replay).  The layout is ``repr``'s but for small numbers:
+    negative exponents without a leading zero (``1e-07`` is ``1e-7``) and numbers from 1e-5
+    to 1e-4 positionally (``2.5e-05`` is ``0.000025``); every CSV reader takes either.
+    Infinities and NaN as ``inf``, ``-inf``, ``nan`` (Python's, which pandas and numpy
+    read); integer columns as integers.
+    """
+    values = []
+    for column in columns:
+        items = column.tolist()
+        if column.dtype.kind == 'f':
+            bad = np.flatnonzero(~np.isfinite(column)).tolist()
+            for i in bad:
+                items[i] = repr(items[i])     # orjson would write null; quoted, unquoted below
+        values.append(items)
+    text = orjson.dumps(list(zip(*values, strict=True)))   # [[a,b],[c,d]]
+    return text[2:-2].replace(b'],[', b'\r\n').replace(b'"', b'') + b'\r\n'
 
 
 def json_safe(value: Any) -> Any:
