@@ -231,18 +231,81 @@ def test_prediction_step_follows_a_stiff_model():
     assert time_to_rollover(model, x, steer=0.0, step=0.01).ttr < 1.0
 
 
+def test_cubic_node_interpolation_is_exact_on_cubics():
+    """``_cubic_at`` (the yaw plane's a_y between its nodes) reproduces any cubic exactly."""
+    from tank_slosh_ros.physics import _kernels as kn
+
+    spacing = 0.09
+    nodes_t = np.arange(12) * spacing
+    poly = np.polynomial.Polynomial([0.3, -2.0, 5.0, -7.0])
+    nodes = poly(nodes_t)
+    for t in np.linspace(0.0, 8 * spacing, 97):    # the first interval's stencil is one-sided
+        assert kn._cubic_at(nodes, spacing, t) == pytest.approx(poly(t), abs=1e-12)
+
+
+@pytest.mark.parametrize('name', ['j_turn', 'double_lane_change', 'sine_with_dwell'])
+def test_multirate_yaw_plane_changes_the_prediction_by_little(semitrailer, j_turn_run, name):
+    """The yaw plane on its 0.09 s grid against the same on the roll plane's 0.03 s grid.
+
+    Along three shipped manoeuvres (every 5th sample, inputs held from there): TTR within
+    0.5 ms and peak LTR within 1e-4 (measured: 0.1 ms and 4e-5 on the lane change), nothing
+    beside RK4's own 2-5 ms against RK45 (``test_fixed_step_ttr_matches_the_adaptive_...``).
+    """
+    from tank_slosh_ros.physics import _kernels as kn
+    from tank_slosh_ros.physics import manoeuvres as man
+    from tank_slosh_ros.physics.rollover import LIFT_MARGIN, prediction_step, prediction_yaw_step
+    from tank_slosh_ros.physics.simulate import simulate
+
+    model = j_turn_run[0]
+    m = getattr(man, name)()
+    res = simulate(semitrailer.vehicle, semitrailer.tank, m, model=model)
+    compared = 0
+    for k in range(0, len(res.t), 5):
+        x, speed = res.states[k], float(res.states[k][3])
+        steer = model.inputs(res.t[k], x, m)[0]
+        h, yaw = prediction_step(model, speed), prediction_yaw_step(model, speed)
+        assert yaw >= 3 * h
+        multi = kn.predict_rk4(*model.kernel_arrays, x, steer, 0.0, 3.0, h, yaw, LIFT_MARGIN)
+        single = kn.predict_rk4(*model.kernel_arrays, x, steer, 0.0, 3.0, h, h, LIFT_MARGIN)
+        assert multi[1] == pytest.approx(single[1], abs=1e-4)
+        if math.isfinite(single[0]):
+            assert multi[0] == pytest.approx(single[0], abs=5e-4)
+            compared += 1
+        else:
+            assert math.isinf(multi[0]) or multi[0] > 3.0 - 5e-4
+    assert compared >= 3
+
+
+def test_fastest_yaw_rate_is_the_yaw_planes_own(j_turn_run):
+    """Against the eigenvalues of ``YawPlane.derivatives`` linearised on its own."""
+    model = j_turn_run[0]
+    for speed in (1.0, 5.0, 20.0):
+        x0 = model.yaw.initial_state(speed)
+        dyn = list(range(4, model.n_yaw))
+        base = model.yaw.derivatives(x0, 0.0, 0.0)[0][dyn]
+        jac = np.empty((len(dyn), len(dyn)))
+        for j, i in enumerate(dyn):
+            x = x0.copy()
+            x[i] += 1e-6
+            jac[:, j] = (model.yaw.derivatives(x, 0.0, 0.0)[0][dyn] - base) / 1e-6
+        rate = np.max(np.abs(np.linalg.eigvals(jac)))
+        assert model.fastest_yaw_rate(speed) == pytest.approx(rate, rel=1e-3)
+    assert model.fastest_yaw_rate(20.0) < 0.1 * model.fastest_rate(20.0)
+
+
 def test_prediction_stops_once_settled(j_turn_run):
     """Driving straight at rest the horizon ends at once; a held steer or a speed change not."""
     from tank_slosh_ros.physics import _kernels as kn
-    from tank_slosh_ros.physics.rollover import prediction_step
+    from tank_slosh_ros.physics.rollover import prediction_step, prediction_yaw_step
 
     model, _, _ = j_turn_run
     x = model.initial_state(20.0)
-    step = prediction_step(model, 20.0)
-    ttr, peak, t_end = kn.predict_rk4(*model.kernel_arrays, x, 0.0, 0.0, 3.0, step, 1e-9)
+    step, yaw = prediction_step(model, 20.0), prediction_yaw_step(model, 20.0)
+    ttr, peak, t_end = kn.predict_rk4(*model.kernel_arrays, x, 0.0, 0.0, 3.0, step, yaw, 1e-9)
     assert math.isinf(ttr) and peak < 1e-9 and t_end == 0.0
     for steer, accel in ((0.01, 0.0), (0.0, -1.0)):
-        ttr, _, t_end = kn.predict_rk4(*model.kernel_arrays, x, steer, accel, 3.0, step, 1e-9)
+        ttr, _, t_end = kn.predict_rk4(*model.kernel_arrays, x, steer, accel, 3.0, step, yaw,
+                                       1e-9)
         assert math.isinf(ttr) and t_end == pytest.approx(3.0)
     # 1 mm of axle heave decays: the prediction runs until it has settled
     # (13 s here, with every rate below SETTLED_RATE and acceleration below SETTLED_ACCEL)
@@ -250,5 +313,5 @@ def test_prediction_stops_once_settled(j_turn_run):
     rhs = model.rhs(x, np.zeros(6))
     n = model.roll.n_coordinates
     assert np.max(np.abs(rhs[model.n_yaw:model.n_yaw + 2 * n])) > 1e3 * kn.SETTLED_ACCEL
-    ttr, peak, t_end = kn.predict_rk4(*model.kernel_arrays, x, 0.0, 0.0, 30.0, step, 1e-9)
+    ttr, peak, t_end = kn.predict_rk4(*model.kernel_arrays, x, 0.0, 0.0, 30.0, step, yaw, 1e-9)
     assert math.isinf(ttr) and peak < 1e-9 and 1.0 < t_end < 30.0

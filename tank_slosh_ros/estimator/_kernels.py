@@ -602,7 +602,7 @@ def observer_step(phi, gamma, w, steer):
 
 @_jit
 def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed, ltr_gain,
-            ltr, roll, roll_rate, axle_share, horizon, step, lift_margin):
+            ltr, roll, roll_rate, axle_share, horizon, step, yaw_step, lift_margin):
     """The coupled state from the estimate, then ``physics._kernels.predict_rk4`` from it.
 
     The start state of ``prediction``'s module docstring: speed ``u``, the observer's yaw-plane
@@ -628,7 +628,8 @@ def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed
         roll_rate: Its rate, rad/s.
         axle_share: Axle roll rate per sprung roll rate, ``K_s/(K_s + K_t)``.
         horizon: Prediction horizon, s.
-        step: RK4 step, s.
+        step: RK4 step of the roll plane, s.
+        yaw_step: Longest RK4 step of the yaw plane, s.
         lift_margin: ``|LTR| >= 1 - lift_margin`` counts as every inner wheel off.
 
     Returns:
@@ -654,5 +655,6 @@ def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed
         c = lon_coord[j]
         x[o + j] = states[c, 2]
         x[o + nl + j] = states[c, 3]
-    ttr, peak, _ = predict_rk4(yp, rp, lq, cf, x, steer, accel, horizon, step, lift_margin)
+    ttr, peak, _ = predict_rk4(yp, rp, lq, cf, x, steer, accel, horizon, step, yaw_step,
+                               lift_margin)
     return ttr, peak

@@ -32,7 +32,8 @@ is measured.
 
 Cost: what does not change between predictions (the model's arrays, where each slosh angle
 sits in the state, the constants of the axle roll, the observer's matrices per speed bin and
-interval; the RK4 step is cached per speed bin by ``CoupledModel.fastest_rate``) is kept, and
+interval; the RK4 steps are cached per speed bin by ``CoupledModel.fastest_rate`` and
+``fastest_yaw_rate``) is kept, and
 each prediction is one call of the compiled ``estimator._kernels.predict`` (start state, then
 ``physics._kernels.predict_rk4``: the same integration as ``physics.rollover.time_to_rollover``
 with ``method='rk4'``).  No numpy linear algebra runs in the observer or the prediction (the
@@ -216,5 +217,6 @@ class Predictor:
         ttr, peak = _kernels.predict(
             *self._arrays, self.w, self._lat, self._lon, states, float(steer), float(accel),
             float(speed), self._ltr_gain, float(ltr), float(roll), float(roll_rate),
-            self._axle_share, self.horizon, self._step(float(speed)), rollover.LIFT_MARGIN)
+            self._axle_share, self.horizon, self._step(float(speed)),
+            rollover.prediction_yaw_step(self.model, float(speed)), rollover.LIFT_MARGIN)
         return float(peak), float(ttr)

@@ -1173,26 +1173,121 @@ mode (ω ≈ 3 rad/s, ``∂LTR/∂θ`` below 1 per rad) below 1e-5."""
 
 
 @_jit_leaf
-def _settled(dx, ny, n):
-    """Whether the yaw-plane accelerations and the roll-plane rates and accelerations are nil."""
-    for i in range(4, ny):  # v̇, ṙ (, γ̇, ṙ_2)
-        if abs(dx[i]) > SETTLED_ACCEL:
-            return False
-    for j in range(n):
-        if abs(dx[ny + j]) > SETTLED_RATE or abs(dx[ny + n + j]) > SETTLED_ACCEL:
+def _yaw_at_rest(dy, ny):
+    """Whether the yaw-plane accelerations ``v̇, ṙ (, γ̇, ṙ_2)`` of ``dy`` are nil."""
+    for i in range(4, ny):
+        if abs(dy[i]) > SETTLED_ACCEL:
             return False
     return True
 
 
+@_jit_leaf
+def _roll_at_rest(dz, n):
+    """Whether the roll-plane rates and accelerations ``dz = (q̇, q̈)`` are nil."""
+    for j in range(n):
+        if abs(dz[j]) > SETTLED_RATE or abs(dz[n + j]) > SETTLED_ACCEL:
+            return False
+    return True
+
+
+@_jit_leaf
+def _yaw_rhs(yp, y, delta, a_x, dy, ws):
+    """The yaw plane's ``ẏ`` into ``dy`` and its lateral acceleration (m/s²) returned."""
+    return _yaw_derivatives(yp, y, delta, effective_accel(y[3], a_x), dy, ws[3], ws[0],
+                            ws[1], ws[2])
+
+
+@_jit_leaf
+def _roll_rhs(rp, lq, cf, z, a_y, road, dz, ws):
+    """The roll plane's ``(q̇, q̈)`` into ``dz`` for ``z = (q, q̇)`` under ``a_y`` (m/s²).
+
+    Its clipped tyre forces are left in ``ws[4]``.
+    """
+    n = z.shape[0] // 2
+    rhs = ws[7]
+    _roll_accelerations(rp, lq, cf, z[:n], z[n:], a_y, road, ws[4], ws[6], rhs, ws[5])
+    for j in range(n):
+        dz[j] = z[n + j]
+        dz[n + j] = rhs[j]
+
+
+@_jit_leaf
+def _rk4_combine(y, h, k1, k2, k3, k4, out):
+    """``out = y + h/6 (k1 + 2 k2 + 2 k3 + k4)``."""
+    for i in range(y.shape[0]):
+        out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@_jit_leaf
+def _euler(y, h, k, out):
+    """``out = y + h k``."""
+    for i in range(y.shape[0]):
+        out[i] = y[i] + h * k[i]
+
+
+@_jit_leaf
+def _cubic_at(nodes, spacing, t):
+    """The cubic through ``nodes[j0:j0 + 4]`` at ``t`` (s), ``j0 = max(⌊t/spacing⌋ - 1, 0)``.
+
+    Lagrange's form on equally spaced nodes ``j spacing``; the stencil depends on ``t`` alone.
+    """
+    s = t / spacing
+    j0 = max(math.floor(s) - 1, 0)
+    x = s - j0
+    return (-(x - 1.0) * (x - 2.0) * (x - 3.0) / 6.0 * nodes[j0]
+            + x * (x - 2.0) * (x - 3.0) / 2.0 * nodes[j0 + 1]
+            - x * (x - 1.0) * (x - 3.0) / 2.0 * nodes[j0 + 2]
+            + x * (x - 1.0) * (x - 2.0) / 6.0 * nodes[j0 + 3])
+
+
+@_jit_leaf
+def _yaw_nodes(yp, delta, a_x, big, y, scratch, ay, have, need, rest, ws):
+    """RK4 steps of ``big`` s of the yaw plane from node ``have`` to ``need``.
+
+    ``y`` and ``scratch[0]`` hold node ``have``'s state and ``ẏ``; each new node's lateral
+    acceleration goes into ``ay``.  ``rest`` is the first node whose yaw accelerations are nil
+    (``-1``: none yet).
+
+    Returns:
+        ``(need, rest)``.
+    """
+    ny = y.shape[0]
+    k1, k2, k3, k4, tmp = scratch
+    for j in range(have + 1, need + 1):
+        _euler(y, 0.5 * big, k1, tmp)
+        _yaw_rhs(yp, tmp, delta, a_x, k2, ws)
+        _euler(y, 0.5 * big, k2, tmp)
+        _yaw_rhs(yp, tmp, delta, a_x, k3, ws)
+        _euler(y, big, k3, tmp)
+        _yaw_rhs(yp, tmp, delta, a_x, k4, ws)
+        _rk4_combine(y, big, k1, k2, k3, k4, tmp)
+        for i in range(ny):
+            y[i] = tmp[i]
+        ay[j] = _yaw_rhs(yp, y, delta, a_x, k1, ws)
+        if rest < 0 and _yaw_at_rest(k1, ny):
+            rest = j
+    return need, rest
+
+
 @_jit
-def predict_rk4(yp, rp, lq, cf, x0, delta, a_x, horizon, step, lift_margin):
-    """Forward prediction by classical RK4 with the inputs held, on a flat road.
+def predict_rk4(yp, rp, lq, cf, x0, delta, a_x, horizon, step, yaw_step, lift_margin):
+    """Forward prediction by classical RK4 with the inputs held, on a flat road: multirate.
+
+    The yaw plane does not see the roll plane (one-way coupling, ``coupled_rhs``), and its
+    modes are slow beside the axle roll modes that hold ``step`` (2-3.4 1/s against 22 and
+    43 1/s at 20 m/s for the shipped semitrailer), so it runs by RK4 on a coarser grid of
+    ``H = p · step`` with ``p = max(1, ⌊yaw_step/step⌋)``, its lateral acceleration kept at
+    every node ``j H``; the roll plane runs by RK4 at ``step`` under the cubic through the four
+    nearest nodes (``_cubic_at``; error ``O(H⁴ a_y⁗)``).  Multirate RK4 of this kind is the
+    classical treatment of a slow subsystem driving a fast one (Gear & Wells, BIT 24(4), 1984,
+    484-502).  The yaw plane's tyres (atan2, tanh) are 44 % of a coupled right-hand side:
+    at ``p = 3`` the prediction takes ~30 % less time than RK4 of the whole state at ``step``.
 
     The longitudinal slosh states are held: they do not act on the load transfer (``simulate``
     module docstring: no pitch, the speed prescribed; ``liquid_wrench`` adds their force only
     to ``X, Z, M, N``, none of which enter the roll plane).  The prediction stops early at the
     first wheel lift (``|LTR| >= 1 - lift_margin``) and, with no longitudinal acceleration,
-    once the state has settled (``SETTLED_RATE``, ``SETTLED_ACCEL``): with the inputs held
+    once both planes have settled (``SETTLED_RATE``, ``SETTLED_ACCEL``): with the inputs held
     the rest of the horizon repeats the steady LTR (a fixed point of the ODE is one of RK4).
 
     Args:
@@ -1204,7 +1299,8 @@ def predict_rk4(yp, rp, lq, cf, x0, delta, a_x, horizon, step, lift_margin):
         delta: Road-wheel angle held, rad.
         a_x: Longitudinal acceleration held, m/s².
         horizon: Prediction horizon, s.
-        step: RK4 step, s.
+        step: RK4 step of the roll plane, s.
+        yaw_step: Longest RK4 step of the yaw plane, s (``rollover.prediction_yaw_step``).
         lift_margin: ``|LTR| >= 1 - lift_margin`` counts as every inner wheel off.
 
     Returns:
@@ -1215,45 +1311,54 @@ def predict_rk4(yp, rp, lq, cf, x0, delta, a_x, horizon, step, lift_margin):
     """
     ny = 8 if yp[YP_ARTICULATED] != 0.0 else 6
     n = int(rp[RP_N_Q])
-    m = x0.shape[0]
-    u = np.zeros(6)
-    u[0], u[1] = delta, a_x
-    steady_input = effective_accel(x0[3], a_x) == 0.0
     road = np.zeros(4)
     ng = int(rp[RP_N_GROUPS])
     tyres = np.empty((2, ng))
     lever = np.empty((2, ng))
-    x = x0.copy()
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
-    xi = np.empty(m)
     ws = rhs_workspace(yp, rp)
-    n_steps = max(1, math.ceil(horizon / step - 1e-9))
-    peak = abs(_ltr(rp, x, ny, n, tyres, lever, road))
+    steady_input = effective_accel(x0[3], a_x) == 0.0
+    peak = abs(_ltr(rp, x0, ny, n, tyres, lever, road))
     threshold = 1.0 - lift_margin
     if peak >= threshold:
         return 0.0, 1.0, 0.0
-    t = 0.0
-    _coupled_rhs_ws(yp, rp, lq, cf, x, u, k1, False, ws)
-    if steady_input and _settled(k1, ny, n):
+    # The yaw plane: nodes j H, made as the roll plane needs them (two ahead of its step).
+    p = max(1, int(yaw_step / step + 1e-9))
+    big = p * step
+    n_nodes = math.floor(horizon / big + 1e-9) + 5
+    ay = np.empty(n_nodes)
+    y = x0[:ny].copy()
+    yk1, yk2, yk3, yk4, ytmp = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
+                               np.empty(ny))
+    ay[0] = _yaw_rhs(yp, y, delta, a_x, yk1, ws)
+    rest = 0 if _yaw_at_rest(yk1, ny) else -1   # the first node from which it is at rest
+    have, rest = _yaw_nodes(yp, delta, a_x, big, y, (yk1, yk2, yk3, yk4, ytmp), ay, 0, 3,
+                            rest, ws)
+    # The roll plane: z = (q, q̇) at step.
+    z = x0[ny:ny + 2 * n].copy()
+    m = z.shape[0]
+    k1, k2, k3, k4 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    tmp, zi = np.empty(m), np.empty(m)
+    _roll_rhs(rp, lq, cf, z, ay[0], road, k1, ws)
+    if steady_input and rest == 0 and _roll_at_rest(k1, n):
         return math.inf, peak, 0.0
+    n_steps = max(1, math.ceil(horizon / step - 1e-9))
+    t = 0.0
     for _ in range(n_steps):
         h = min(step, horizon - t)
-        for i in range(m):
-            tmp[i] = x[i] + 0.5 * h * k1[i]
-        _coupled_rhs_ws(yp, rp, lq, cf, tmp, u, k2, False, ws)
-        for i in range(m):
-            tmp[i] = x[i] + 0.5 * h * k2[i]
-        _coupled_rhs_ws(yp, rp, lq, cf, tmp, u, k3, False, ws)
-        for i in range(m):
-            tmp[i] = x[i] + h * k3[i]
-        _coupled_rhs_ws(yp, rp, lq, cf, tmp, u, k4, False, ws)
-        for i in range(m):
-            tmp[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        _coupled_rhs_ws(yp, rp, lq, cf, tmp, u, k4, False, ws)  # f at the new point (next k1)
+        need = min(math.floor((t + h) / big) + 2, n_nodes - 1)
+        if have < need:
+            have, rest = _yaw_nodes(yp, delta, a_x, big, y, (yk1, yk2, yk3, yk4, ytmp), ay,
+                                    have, need, rest, ws)
+        a_half = _cubic_at(ay, big, t + 0.5 * h)
+        a_end = _cubic_at(ay, big, t + h)
+        _euler(z, 0.5 * h, k1, tmp)
+        _roll_rhs(rp, lq, cf, tmp, a_half, road, k2, ws)
+        _euler(z, 0.5 * h, k2, tmp)
+        _roll_rhs(rp, lq, cf, tmp, a_half, road, k3, ws)
+        _euler(z, h, k3, tmp)
+        _roll_rhs(rp, lq, cf, tmp, a_end, road, k4, ws)
+        _rk4_combine(z, h, k1, k2, k3, k4, tmp)
+        _roll_rhs(rp, lq, cf, tmp, a_end, road, k4, ws)  # f at the new point (next k1)
         ltr_new = abs(_clipped_ltr(ws[4]))  # its clipped tyre forces: the LTR there
         if ltr_new >= threshold:
             lo, hi = 0.0, 1.0
@@ -1262,17 +1367,17 @@ def predict_rk4(yp, rp, lq, cf, x0, delta, a_x, horizon, step, lift_margin):
                 s2, s3 = mid * mid, mid * mid * mid
                 h00, h10 = 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + mid
                 h01, h11 = -2.0 * s3 + 3.0 * s2, s3 - s2
-                for i in range(m):
-                    xi[i] = h00 * x[i] + h10 * h * k1[i] + h01 * tmp[i] + h11 * h * k4[i]
-                if abs(_ltr(rp, xi, ny, n, tyres, lever, road)) >= threshold:
+                for j in range(m):
+                    zi[j] = h00 * z[j] + h10 * h * k1[j] + h01 * tmp[j] + h11 * h * k4[j]
+                if abs(_ltr(rp, zi, 0, n, tyres, lever, road)) >= threshold:
                     hi = mid
                 else:
                     lo = mid
             return t + hi * h, 1.0, t + hi * h
         peak = max(peak, ltr_new)
-        x[:] = tmp
+        z[:] = tmp
         k1[:] = k4
         t += h
-        if steady_input and _settled(k1, ny, n):
+        if steady_input and 0 <= rest and rest * big <= t and _roll_at_rest(k1, n):
             return math.inf, peak, t
     return math.inf, peak, t

@@ -37,11 +37,13 @@ __all__ = [
     'RK4_STABILITY_LIMIT',
     'TTR_STABILITY',
     'TTR_STEP',
+    'YAW_STEP',
     'Prediction',
     'StaticThreshold',
     'dynamic_rollover_threshold',
     'load_transfer_ratio',
     'prediction_step',
+    'prediction_yaw_step',
     'static_rollover_threshold',
     'threshold_vs_fill',
     'time_to_rollover',
@@ -200,12 +202,13 @@ class Prediction:
 TTR_STEP = 0.03
 """Longest fixed RK4 step of ``time_to_rollover``, s (``prediction_step`` may take less).
 
-Against the adaptive RK45 ground truth (``method='rk45'``, ``rtol = 1e-8``) from states every
-50 ms before the wheels lift, the largest TTR error of RK4 at this step is 2.0 ms on the
-shipped 20 m/s J-turn, 2.9 ms on the lane change at 20 m/s (``tank_semitrailer.yaml``) and
-0.3 ms on the demo's lane change (elliptical tank, fill 0.5, 16 m/s); the peak-LTR error
-without a lift is below 5e-4 (at the former 10 ms: 0.1 ms and 2e-4).  A few ms of TTR are
-nothing for a warning whose thresholds are 1 and 2.5 s.  40 ms would not be stable: with the
+Against the adaptive RK45 ground truth (``method='rk45'``, ``rtol = 1e-8``) from every fifth
+state of a simulation before the wheels lift (``tank_semitrailer.yaml``), the largest TTR error
+of ``predict_rk4`` at this step (the yaw plane on its 0.09 s grid, ``prediction_yaw_step``) is
+2.5 ms on the shipped 20 m/s J-turn and 4.8 ms on the double lane change (16.7 m/s, its
+driver); the peak-LTR error without a lift is below 5e-4.  The yaw plane's own grid changes
+these by 0.02 ms and 2e-5 (RK4 of the whole state at 30 ms: 2.5 and 4.8 ms as well).  A few ms
+of TTR are nothing for a warning whose thresholds are 1 and 2.5 s.  40 ms would not be stable: with the
 bump stops engaged ``|λ|`` reaches 77 1/s (``TTR_STABILITY``), ``h |λ| = 3.1 > 2.785``.
 ``benchmarks/bench_simulate.py`` prints the comparison and the cost."""
 
@@ -241,6 +244,28 @@ def prediction_step(model: CoupledModel, speed: float) -> float:
         The step, s.
     """
     return min(TTR_STEP, TTR_STABILITY * RK4_STABILITY_LIMIT / model.fastest_rate(speed))
+
+
+YAW_STEP = 0.1
+"""Longest RK4 step of the yaw plane in ``time_to_rollover``, s (``prediction_yaw_step``)."""
+
+
+def prediction_yaw_step(model: CoupledModel, speed: float) -> float:
+    """Longest RK4 step of the yaw plane in ``time_to_rollover`` at ``speed``, s.
+
+    ``min(YAW_STEP, TTR_STABILITY · RK4_STABILITY_LIMIT / |λ_yaw|max)`` with ``|λ_yaw|max`` of
+    ``CoupledModel.fastest_yaw_rate``: 3.4 1/s for ``tank_semitrailer.yaml`` at 20 m/s (so
+    ``YAW_STEP``; the prediction takes 0.09 s, three roll-plane steps), 78 1/s at 1 m/s (18
+    ms, the roll plane's step there too).
+
+    Args:
+        model: The coupled model.
+        speed: Forward speed, m/s.
+
+    Returns:
+        The step, s.
+    """
+    return min(YAW_STEP, TTR_STABILITY * RK4_STABILITY_LIMIT / model.fastest_yaw_rate(speed))
 
 
 LIFT_MARGIN = 1e-9
@@ -288,7 +313,8 @@ def time_to_rollover(model: CoupledModel, state: np.ndarray, *, steer: float, ac
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f'step must be > 0 s, got {step!r}')
         ttr, peak, _ = kn.predict_rk4(*model.kernel_arrays, x, float(steer), float(accel),
-                                   float(horizon), float(step), LIFT_MARGIN)
+                                      float(horizon), float(step),
+                                      prediction_yaw_step(model, float(x[3])), LIFT_MARGIN)
         return Prediction(float(ttr), float(peak), horizon)
     if method != 'rk45':
         raise ValueError(f"method must be 'rk4' or 'rk45', got {method!r}")

@@ -103,7 +103,7 @@ class CoupledModel:
         self.n_yaw = self.yaw.n_states
         self.n_lon = self.roll.n_lon
         self._arrays = (self.yaw.kernel_array, *self.roll.kernel_arrays)
-        self._stiffness: dict[int, float] = {}
+        self._stiffness: dict[int, tuple[float, float]] = {}  # _rates per speed bin
 
     def _yaw_masses(self) -> list[tuple[float, float, float, bool]]:
         """Rigid parts ``(m, x, own yaw inertia, on the semitrailer)`` for the yaw plane."""
@@ -170,10 +170,31 @@ class CoupledModel:
         Returns:
             ``|λ|max``, 1/s.
         """
+        return self._rates(speed)[0]
+
+    def fastest_yaw_rate(self, speed: float) -> float:
+        """``|λ|max`` (1/s) of the yaw plane alone, linearised as ``fastest_rate``.
+
+        The block of its dynamic states ``v, r (, γ, r_2)`` of the same Jacobian: the yaw
+        plane does not see the roll plane (one-way coupling, ``kn.coupled_rhs``), so these are
+        its own modes (``X, Y, ψ, u`` enter nowhere or are held).
+
+        Args:
+            speed: Forward speed, m/s.
+
+        Returns:
+            ``|λ|max`` of the yaw plane, 1/s.
+        """
+        return self._rates(speed)[1]
+
+    def _rates(self, speed: float) -> tuple[float, float]:
         key = math.floor(max(float(speed), _MIN_SPEED) / _SPEED_BIN)
         if key not in self._stiffness:
             x0 = self.initial_state(max(key * _SPEED_BIN, _MIN_SPEED))
-            self._stiffness[key] = self.fastest_rate_at(x0, np.zeros(6))
+            jac = self._jacobian(x0, np.zeros(6))
+            yaw = jac[4:self.n_yaw, 4:self.n_yaw]
+            self._stiffness[key] = (float(np.max(np.abs(np.linalg.eigvals(jac)))),
+                                    float(np.max(np.abs(np.linalg.eigvals(yaw)))))
         return self._stiffness[key]
 
     def fastest_rate_at(self, x: np.ndarray, u: np.ndarray) -> float:
@@ -189,6 +210,9 @@ class CoupledModel:
         Returns:
             ``|λ|max``, 1/s.
         """
+        return float(np.max(np.abs(np.linalg.eigvals(self._jacobian(x, u)))))
+
+    def _jacobian(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         x0 = self._state(x)
         u = np.asarray(u, dtype=np.float64)
         m = x0.size
@@ -202,7 +226,7 @@ class CoupledModel:
             xj[j] += e
             kn.prediction_rhs(*self._arrays, xj, u, f)
             jac[:, j] = (f - f0) / e
-        return float(np.max(np.abs(np.linalg.eigvals(jac))))
+        return jac
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(yaw-plane state, q, q̇)`` views of a state vector."""
