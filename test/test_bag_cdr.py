@@ -99,12 +99,15 @@ def test_readers_give_rosbags_values(little_endian):
         assert _bits([cdr.read_float64(raw)]) == _bits([value])
 
 
+def _rows(raws):
+    return np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), -1)
+
+
 def test_imu_block_reader_gives_read_imu_values_or_declines():
     rng = random.Random(3)
     for frame in FRAMES:
         raws = [_raw(_imu(rng, frame), topics.IMU) for _ in range(12)]
-        stamps, got_frame, values = cdr.read_imu_block(
-            np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), -1))
+        stamps, got_frame, values = cdr.read_imu_block(_rows(raws))
         assert got_frame == frame
         for raw, stamp, row in zip(raws, stamps.tolist(), values.tolist(), strict=True):
             want = cdr.read_imu(raw)
@@ -114,8 +117,28 @@ def test_imu_block_reader_gives_read_imu_values_or_declines():
     broken = bytearray(same_length[0])
     broken[-1:] = b''
     for raws in (same_length, big_endian, [bytes(broken) + b'\x00' * 5]):
-        rows = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), -1)
-        assert cdr.read_imu_block(rows) is None
+        assert cdr.read_imu_block(_rows(raws)) is None
+
+
+def test_odometry_and_float64_block_readers_give_the_message_values_or_decline():
+    rng = random.Random(4)
+    for frame, child in zip(FRAMES, reversed(FRAMES), strict=True):
+        raws = [_raw(_odometry(rng, frame, child), topics.ODOMETRY) for _ in range(12)]
+        stamps, speeds = cdr.read_odometry_speed_block(_rows(raws))
+        for raw, stamp, speed in zip(raws, stamps.tolist(), speeds.tolist(), strict=True):
+            want = cdr.read_odometry_speed(raw)
+            assert stamp == want[0] and _bits([speed]) == _bits([want[1]])
+    values = [_value(rng) for _ in range(40)] + SPECIAL
+    raws = [_raw(F.float64(v), topics.FLOAT64) for v in values]
+    assert _bits(cdr.read_float64_block(_rows(raws)).tolist()) == _bits(values)
+    # Declined: other frames of one length, big-endian, a row the message reader refuses.
+    odom = [_raw(_odometry(rng, 'abc', c), topics.ODOMETRY) for c in ('xy', 'zw')]
+    big = [_raw(_odometry(rng, 'abc', 'xy'), topics.ODOMETRY, little_endian=False)] * 2
+    for raws in (odom, big, [odom[0][:-8]]):
+        assert cdr.read_odometry_speed_block(_rows(raws)) is None
+    big = [_raw(F.float64(1.0), topics.FLOAT64, little_endian=False)] * 2
+    for raws in (big, [b'\x00\x01\x00\x00' + bytes(4)]):    # big-endian; 4 bytes short
+        assert cdr.read_float64_block(_rows(raws)) is None
 
 
 def _mutations(raw, rng):

@@ -24,8 +24,9 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = ['FLOAT64_SIZE', 'DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
-           'encode_float64', 'encode_float64_many', 'read_float64', 'read_imu', 'read_imu_block',
-           'read_odometry_speed', 'read_twist_stamped_speed', 'read_wrench_stamped']
+           'encode_float64', 'encode_float64_many', 'read_float64', 'read_float64_block',
+           'read_imu', 'read_imu_block', 'read_odometry_speed', 'read_odometry_speed_block',
+           'read_twist_stamped_speed', 'read_wrench_stamped']
 
 _LE_HEADER = b'\x00\x01\x00\x00'
 _HEADERS = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -134,6 +135,23 @@ def read_imu(raw: bytes | memoryview) -> tuple[int, str, tuple[float, ...]] | No
     return None if values is None else (head[0], head[1], values)
 
 
+def _uniform(rows: np.ndarray, stop: int) -> bool:
+    """Whether every row has the first row's encapsulation header and bytes 12 to ``stop``.
+
+    Bytes 4-12 are the header's stamp; from 12 the frame's length and text (and, in a longer
+    ``stop``, what follows up to it).
+    """
+    fixed = np.r_[0:_OFFSET, _FRAME - 4:stop]
+    return bool((rows[:, fixed] == rows[0, fixed]).all())
+
+
+def _stamps(rows: np.ndarray) -> np.ndarray:
+    """The header stamps (ns, int64) of little-endian rows."""
+    sec = rows[:, _OFFSET:_OFFSET + 4].copy().view('<i4').ravel().astype(np.int64)
+    nanosec = rows[:, _OFFSET + 4:_OFFSET + 8].copy().view('<u4').ravel().astype(np.int64)
+    return sec * 1_000_000_000 + nanosec
+
+
 def read_imu_block(rows: np.ndarray) -> tuple[np.ndarray, str, np.ndarray] | None:
     """``read_imu`` of many messages of one length at once, or ``None``.
 
@@ -151,14 +169,50 @@ def read_imu_block(rows: np.ndarray) -> tuple[np.ndarray, str, np.ndarray] | Non
     if first is None or _order(rows[0].tobytes()) != '<':
         return None
     stop = _FRAME + len(first[1].encode()) + 1          # the frame's text and NUL
-    fixed = np.r_[0:_OFFSET, _FRAME - 4:stop]           # header, frame length and text
-    if not (rows[:, fixed] == rows[0, fixed]).all():
+    if not _uniform(rows, stop):
         return None
-    sec = rows[:, _OFFSET:_OFFSET + 4].copy().view('<i4').ravel().astype(np.int64)
-    nanosec = rows[:, _OFFSET + 4:_OFFSET + 8].copy().view('<u4').ravel().astype(np.int64)
     pos = _align(stop, 8)
     values = rows[:, pos:pos + 8 * _IMU_DOUBLES].copy().view('<f8')
-    return sec * 1_000_000_000 + nanosec, first[1], values
+    return _stamps(rows), first[1], values
+
+
+def read_odometry_speed_block(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``read_odometry_speed`` of many messages of one length at once, or ``None``.
+
+    Args:
+        rows: ``(n, size)`` uint8, one serialised ``nav_msgs/Odometry`` a row.
+
+    Returns:
+        ``(stamps ns (n,) int64, twist.twist.linear.x (n,) m/s)``, exactly
+        ``read_odometry_speed``'s for every row; ``None`` unless every row has the first row's
+        encapsulation header, frame and child frame, and that row is one it reads.
+    """
+    if not len(rows):
+        return None
+    raw = rows[0].tobytes()
+    if read_odometry_speed(raw) is None or _order(raw) != '<':
+        return None
+    head = _header(raw, '<')
+    child = _string(raw, head[2], '<')
+    if not _uniform(rows, child[1]):
+        return None
+    pos = _align(child[1], 8) + 8 * _ODOM_SPEED
+    return _stamps(rows), rows[:, pos:pos + 8].copy().view('<f8').ravel()
+
+
+def read_float64_block(rows: np.ndarray) -> np.ndarray | None:
+    """``read_float64`` of many messages of one length at once (``(n,)``), or ``None``.
+
+    ``None`` unless every row has the first row's encapsulation header and that row is one
+    ``read_float64`` reads.
+    """
+    if not len(rows):
+        return None
+    raw = rows[0].tobytes()
+    if read_float64(raw) is None or _order(raw) != '<' \
+            or not (rows[:, :_OFFSET] == rows[0, :_OFFSET]).all():
+        return None
+    return rows[:, _OFFSET:_OFFSET + 8].copy().view('<f8').ravel()
 
 
 def read_odometry_speed(raw: bytes | memoryview) -> tuple[int, float] | None:

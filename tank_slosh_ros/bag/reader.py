@@ -302,40 +302,73 @@ class InputBag:
         return out, bad
 
     def _chunk_inputs(self, indexed: IndexedMcap, copy: Copy | None
-                      ) -> list[tuple[Connection, int, bytes | tuple[int, ImuSample]]]:
+                      ) -> list[tuple[Connection, int, bytes | tuple]]:
         """The inputs of an indexed MCAP bag in rosbags' log order; each chunk to ``copy``.
 
         rosbags yields a chunk's messages sorted by log time (stably) and merges the chunks
-        by ``(log time, chunk position in the file)``; the same key orders them here.  IMU
-        messages of the standard layout come decoded a chunk at a time
-        (``cdr.read_imu_block``), as ``(stamp ns, ImuSample)``; the others as their
+        by ``(log time, chunk position in the file)``; the same key orders them here (when
+        no chunk starts before an earlier one ends, as a recorder writes them, that is the
+        chunks one after the other).  Inputs of the standard layouts come decoded a block
+        of one chunk at a time (``_block_readers``) as tuples; the others as their
         serialised data.
         """
         conns = indexed.connections
         wanted = np.array([cid for cid, c in conns.items() if c.id in self.roles],
                           dtype=np.int64)
-        imu = {cid for cid, c in conns.items() if self.roles.get(c.id) == 'imu'} \
-            if self.has_standard_layout(topics.IMU) else set()
-        found: list[tuple[int, int, int, Connection, bytes | tuple[int, ImuSample]]] = []
+        readers = self._block_readers()
+        by_channel = {cid: readers[self.roles[c.id]] for cid, c in conns.items()
+                      if self.roles.get(c.id) in readers}
+        blocks = []
+        in_order, last, last_at = True, -1, -1
         for chunk in indexed.chunks():
             if copy is not None:
                 copy.chunk(chunk, conns)
             at = np.flatnonzero(np.isin(chunk.channel, wanted))
             at = at[np.argsort(chunk.log_time[at], kind='stable')]
-            channel = chunk.channel[at].tolist()
-            payload = [None] * len(at)
-            for cid in imu & set(channel):
-                mine = np.flatnonzero(chunk.channel[at] == cid)
-                for k, sample in zip(mine.tolist(), _imu_samples(chunk, at[mine]),
-                                     strict=True):
-                    payload[k] = sample
-            data, where = chunk.data, chunk.file_offset
-            found.extend((ns, where, rank, conns[cid], data(i) if p is None else p)
-                         for rank, (i, ns, cid, p) in enumerate(zip(
-                             at.tolist(), chunk.log_time[at].tolist(), channel, payload,
-                             strict=True)))
+            if not len(at):
+                continue
+            times = chunk.log_time[at]
+            in_order = in_order and times[0] >= last and chunk.file_offset > last_at
+            last, last_at = max(last, int(times[-1])), chunk.file_offset
+            channel = chunk.channel[at]
+            payload: list = [None] * len(at)
+            for cid in set(channel.tolist()) & by_channel.keys():
+                mine = np.flatnonzero(channel == cid)
+                for k, item in zip(mine.tolist(), _decoded(chunk, at[mine], by_channel[cid]),
+                                   strict=True):
+                    payload[k] = item
+            data = chunk.data
+            blocks.append((chunk.file_offset, times.tolist(), channel.tolist(),
+                           [data(i) if p is None else p
+                            for i, p in zip(at.tolist(), payload, strict=True)]))
+        if in_order:
+            return [(conns[cid], ns, raw) for _, times, channel, items in blocks
+                    for ns, cid, raw in zip(times, channel, items, strict=True)]
+        found = [(ns, where, rank, conns[cid], raw) for where, times, channel, items in blocks
+                 for rank, (ns, cid, raw) in enumerate(zip(times, channel, items, strict=True))]
         found.sort()    # by log time, chunk, rank (unique): the tuples' first fields
         return [(conn, ns, raw) for ns, _, _, conn, raw in found]
+
+    def _block_readers(self) -> dict[str, Callable[[np.ndarray], list[tuple] | None]]:
+        """Per role whose type has the standard layout here: a block decoder for ``_decoded``.
+
+        Each takes ``(n, size)`` uint8 rows and gives one tuple a row or ``None``: the IMU's
+        ``(stamp ns, ImuSample)``, the odometry's ``(stamp ns, speed m/s)``, a Float64
+        steering angle's ``(data,)`` (in the bag's units), exactly the per-message decoders'
+        values (``cdr``).
+        """
+        from tank_slosh_ros.bag import cdr
+
+        types = self.inputs.expected_types()
+        readers: dict[str, Callable[[np.ndarray], list[tuple] | None]] = {}
+        if self.has_standard_layout(types['imu']):
+            readers['imu'] = _imu_block
+        if self.inputs.steering_message == 'float64' \
+                and self.has_standard_layout(types['steering']):
+            readers['steering'] = lambda rows: _tuples(cdr.read_float64_block(rows))
+        if self.inputs.speed_message == 'odometry' and self.has_standard_layout(types['speed']):
+            readers['speed'] = lambda rows: _tuples(cdr.read_odometry_speed_block(rows))
+        return readers
 
     def has_standard_layout(self, msgtype: str) -> bool:
         """Whether ``cdr``'s fixed layouts read ``msgtype`` of this bag (ROS 2, Jazzy's type).
@@ -389,7 +422,10 @@ class InputBag:
             return Event(sample.stamp, IMU, seq, sample, ns, stamp)
 
         def steering_float(conn, raw, ns, seq):
-            value = cdr.read_float64(raw) if fast['steering'] else None
+            if type(raw) is tuple:          # (data,): decoded already
+                value = raw[0]
+            else:
+                value = cdr.read_float64(raw) if fast['steering'] else None
             if value is None:
                 value = decode(conn, raw).data
             if not math.isfinite(value):
@@ -412,7 +448,10 @@ class InputBag:
         read_speed = cdr.read_odometry_speed if odometry else cdr.read_twist_stamped_speed
 
         def speed(conn, raw, ns, seq):
-            fields = read_speed(raw) if fast['speed'] else None
+            if type(raw) is tuple:          # (stamp ns, speed): decoded already
+                fields = raw
+            else:
+                fields = read_speed(raw) if fast['speed'] else None
             if fields is None:
                 msg = decode(conn, raw)
                 twist = msg.twist.twist if odometry else msg.twist
@@ -471,33 +510,48 @@ class InputBag:
                            f'{_text(exc)}') from None
 
 
-def _imu_samples(chunk: Chunk, at: np.ndarray) -> list[bytes | tuple[int, ImuSample]]:
-    """The IMU messages ``at`` of ``chunk`` decoded a block of one length at a time.
+def _decoded(chunk: Chunk, at: np.ndarray, read: Callable[[np.ndarray], list[tuple] | None]
+             ) -> list[bytes | tuple]:
+    """The messages ``at`` of ``chunk``, each block of one length decoded by ``read``.
 
-    Each as ``(stamp ns, ImuSample)``, the values of the message-by-message decoder.
-
-    A block ``cdr.read_imu_block`` does not take stays serialised (decoded one by one).
+    A block ``read`` declines stays serialised (decoded one by one).
     """
-    from tank_slosh_ros.bag import cdr
-
-    out: list[bytes | tuple[int, ImuSample]] = [b''] * len(at)
+    out: list[bytes | tuple] = [b''] * len(at)
     start = chunk.offset[at] + mcap_chunks.DATA_OFFSET
     length = chunk.size[at] - mcap_chunks.DATA_OFFSET
     body = np.frombuffer(chunk.body, dtype=np.uint8)
     for size in np.unique(length).tolist():
         rows = np.flatnonzero(length == size)
-        block = cdr.read_imu_block(body[start[rows, None] + np.arange(size)])
-        if block is None:
+        items = read(body[start[rows, None] + np.arange(size)])
+        if items is None:
             for k in rows.tolist():
                 out[k] = chunk.data(int(at[k]))
             continue
-        stamps, frame, values = block
-        # A field of every sample at a time: only the 19 doubles used become floats.
-        samples = map(ImuSample, (stamps * 1e-9).tolist(), itertools.repeat(frame),
-                      *(map(tuple, values[:, s].tolist()) for s in _IMU_FIELDS))
-        for k, ns, sample in zip(rows.tolist(), stamps.tolist(), samples, strict=True):
-            out[k] = ns, sample
+        for k, item in zip(rows.tolist(), items, strict=True):
+            out[k] = item
     return out
+
+
+def _tuples(block: np.ndarray | tuple[np.ndarray, ...] | None) -> list[tuple] | None:
+    """Rows of a block decoder's columns as tuples of Python numbers (``None`` passed on)."""
+    if block is None:
+        return None
+    columns = (block,) if isinstance(block, np.ndarray) else block
+    return list(zip(*(c.tolist() for c in columns), strict=True))
+
+
+def _imu_block(rows: np.ndarray) -> list[tuple[int, ImuSample]] | None:
+    """``(stamp ns, ImuSample)`` of each IMU message row, as ``_imu_sample`` gives them."""
+    from tank_slosh_ros.bag import cdr
+
+    block = cdr.read_imu_block(rows)
+    if block is None:
+        return None
+    stamps, frame, values = block
+    # A field of every sample at a time: only the 19 doubles used become floats.
+    samples = map(ImuSample, (stamps * 1e-9).tolist(), itertools.repeat(frame),
+                  *(map(tuple, values[:, s].tolist()) for s in _IMU_FIELDS))
+    return list(zip(stamps.tolist(), samples, strict=True))
 
 
 _IMU_FIELDS = (slice(0, 4), slice(4, 13), slice(13, 16), slice(25, 28))
