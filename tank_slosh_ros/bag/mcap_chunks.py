@@ -284,7 +284,9 @@ def _messages_between(body: bytes, offset: np.ndarray, ends: np.ndarray, where: 
     records.
     """
     found: list[int] = []
-    for a, b in zip(np.r_[0, ends].tolist(), np.r_[offset, len(body)].tolist(), strict=True):
+    starts, stops = np.r_[0, ends], np.r_[offset, len(body)]
+    gaps = np.flatnonzero(starts < stops)          # most records follow each other directly
+    for a, b in zip(starts[gaps].tolist(), stops[gaps].tolist(), strict=True):
         pos = a
         while pos < b:
             if pos + _HEAD > b:
