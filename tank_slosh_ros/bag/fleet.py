@@ -237,8 +237,9 @@ def run_jobs(jobs: Sequence[Job], *, workers: int = 1, scheduler: str | None = N
         warm(configs)                     # inherited by forked workers
         # The warm heap goes to the collector's permanent generation before the workers fork
         # from it, so that their collections do not touch (and copy) its pages
-        # (https://docs.python.org/3/library/gc.html#gc.freeze).
-        gc.collect()
+        # (https://docs.python.org/3/library/gc.html#gc.freeze).  No collection first: it
+        # would take 50-70 ms of a warm process (150,000 objects), and the garbage it would
+        # find is only held back until ``unfreeze`` returns it to the collector.
         gc.freeze()
         try:
             _run_here_and_in_pool(sorted(jobs, key=lambda j: -_size(j.bag)),
