@@ -9,7 +9,8 @@
    figure the best of three runs).  The breakdown shows
    where the time goes: the same replay with a trivial estimator stand-in (``_Constant``, only
    here: the bag tooling's own cost), and the estimator's ``update_*`` calls alone on the
-   decoded inputs.
+   decoded inputs.  Then the same drive with a 100 Hz IMU (half the IMU messages for the same
+   10 Hz prediction).
 2. A batch of bags through ``fleet.run_jobs`` with ``--jobs 2`` (this process and one worker)
    against 1, both from this already warm process.  Target: >= 1.6x.  The machine is shared,
    so every figure is the best of a few runs, and the load average is printed beside the speed-up,
@@ -163,6 +164,17 @@ def main() -> list[Row]:
               f'(target >= 20000 on one core); tooling alone {tool_rate / read_rate:.2f}x the '
               f'baseline')
 
+        # The same drive with a 100 Hz IMU: the 10 Hz prediction's cost per second of drive
+        # is the same, spread over half the IMU messages.
+        slow = work / 'drive_100hz'
+        write_synthetic_bag(config, DRIVE['manoeuvre'], slow, overrides=DRIVE['overrides'],
+                            imu_rate=100.0)
+        t_slow, (replayed, _) = _best(lambda: replay_bag(slow, config, work / 'out', options))
+        n_slow = replayed.counts['imu']
+        c_slow = _best_cpu(lambda: replay_bag(slow, config, work / 'out', options))
+        print(f'the same drive with a 100 Hz IMU: {n_slow / t_slow:.0f} IMU msg/s wall, '
+              f'{n_slow / c_slow:.0f} by CPU time')
+
         bags = []
         for k in range(BATCH_SIZE):
             path = work / 'batch' / f'drive_{k}'
@@ -199,6 +211,8 @@ def main() -> list[Row]:
             f'read+decode {read_rate:.0f} (>= 0.5x: {0.5 * read_rate:.0f}); >= 20000'),
         Row('replay', 'replay end to end by CPU time, IMU msg/s', f'{n_imu / c_replay:.0f}',
             '>= 20000 on one core (the replay runs on one thread)'),
+        Row('replay', 'the same with a 100 Hz IMU, IMU msg/s (CPU time)',
+            f'{n_slow / t_slow:.0f} ({n_slow / c_slow:.0f})', '>= 20000'),
         Row('replay', 'bag tooling alone (constant estimator), IMU msg/s', f'{tool_rate:.0f}',
             f'read+decode {read_rate:.0f} ({tool_rate / read_rate:.2f}x)'),
         Row('replay', 'estimator updates alone, IMU msg/s', f'{n_imu / t_est:.0f}',
