@@ -12,7 +12,8 @@
    decoded inputs.  Then the same drive with a 100 Hz IMU (half the IMU messages for the same
    10 Hz prediction).
 2. A batch of bags through ``fleet.run_jobs`` with ``--jobs 2`` (this process and one worker)
-   against 1, both from this already warm process.  Target: >= 1.6x.  The machine is shared,
+   against 1, both from this already warm process, for drives of two lengths
+   (``BATCH_DURATIONS``).  Target: >= 1.6x.  The machine is shared,
    so every figure is the best of a few runs, and the load average is printed beside the speed-up,
    with the CPU time of the batch (this process and its joined workers, ``os.times``): half
    the ``--jobs 2`` CPU time is the wall time two otherwise idle cores would give.
@@ -37,9 +38,11 @@ from tank_slosh_ros.estimator import EstimatorOutput, Level
 DRIVE = {'manoeuvre': 'steady_turn', 'overrides': {'duration': 30.0, 'radius': 100.0}}
 BATCH = {'manoeuvre': 'j_turn', 'overrides': {'duration': 30.0, 'angle': 0.02}}
 BATCH_SIZE = 8
-"""Eight 30 s drives: the process pool's fixed cost (forking, its pipes, the first task's
-hand-over, about 0.1-0.2 s) is spread over a batch as in use (hundreds of drives of minutes
-each), not over four 15 s drives, where it was a fifth of the --jobs 2 time."""
+BATCH_DURATIONS = (30.0, 120.0)
+"""Eight drives of 30 s and eight of 2 min: the process pool's fixed cost (forking, its pipes,
+the first task's hand-over, and each process's first bag after the fork, ~0.1 s together) is
+spread over a batch; a 30 s drive replays in ~0.22 s, so there it is a tenth of the --jobs 2
+time, and over drives of minutes, as recorded on a test track, much less."""
 
 
 class _Constant:
@@ -127,6 +130,45 @@ def _estimator_only(config, path: Path) -> float:
     return time.perf_counter() - start
 
 
+def _batch(config, config_path: Path, options: ReplayOptions, folder: Path, duration: float
+           ) -> tuple[float, float, float, float]:
+    """``--jobs 1`` and ``--jobs 2`` on ``BATCH_SIZE`` drives of ``duration`` s, printed.
+
+    Returns:
+        ``(wall --jobs 1, wall --jobs 2, CPU time of --jobs 2, highest load average)``, s.
+    """
+    bags = []
+    for k in range(BATCH_SIZE):
+        path = folder / f'drive_{k}'
+        write_synthetic_bag(config, BATCH['manoeuvre'], path,
+                            overrides={**BATCH['overrides'], 'duration': duration},
+                            imu_rate=200.0, seed=k)
+        bags.append(path)
+
+    def batch(workers: int) -> float:
+        """CPU seconds of the batch, this process and its (joined) workers."""
+        jobs = [Job('replay', str(b), str(config_path), str(folder / f'jobs{workers}'),
+                    options) for b in bags]
+        before = os.times()
+        rows = run_jobs(jobs, workers=workers)
+        after = os.times()
+        assert all(r['status'] == 'ok' for r in rows), rows
+        return sum(after[:4]) - sum(before[:4])
+
+    repeat = 3 if duration <= 30.0 else 2
+    load_before = os.getloadavg()[0]
+    t1, cpu1 = _best(lambda: batch(1), repeat)
+    t2, cpu2 = _best(lambda: batch(2), repeat)
+    load = max(load_before, os.getloadavg()[0])
+    print(f'batch of {BATCH_SIZE} bags ({duration:g} s each): --jobs 1 {t1:.2f} s, --jobs 2 '
+          f'{t2:.2f} s, speed-up {t1 / t2:.2f}x (target >= 1.6x; {os.cpu_count()} CPUs, 1-min '
+          f'load average up to {load:.1f}, this benchmark included)')
+    print(f'  CPU time of the batch (this process and its workers): --jobs 1 {cpu1:.2f} s '
+          f'(BLAS may use both cores), --jobs 2 {cpu2:.2f} s, i.e. {cpu2 / 2:.2f} s of wall '
+          f'time on two idle cores split evenly ({t1 / (cpu2 / 2):.2f}x the --jobs 1 wall time)')
+    return t1, t2, cpu2, load
+
+
 def main() -> list[Row]:
     from tank_slosh_ros.estimator import Estimator
 
@@ -175,35 +217,9 @@ def main() -> list[Row]:
         print(f'the same drive with a 100 Hz IMU: {n_slow / t_slow:.0f} IMU msg/s wall, '
               f'{n_slow / c_slow:.0f} by CPU time')
 
-        bags = []
-        for k in range(BATCH_SIZE):
-            path = work / 'batch' / f'drive_{k}'
-            write_synthetic_bag(config, BATCH['manoeuvre'], path, overrides=BATCH['overrides'],
-                                imu_rate=200.0, seed=k)
-            bags.append(path)
-
-        def batch(workers: int) -> float:
-            """CPU seconds of the batch, this process and its (joined) workers."""
-            jobs = [Job('replay', str(b), str(config_path), str(work / f'jobs{workers}'),
-                        options) for b in bags]
-            before = os.times()
-            rows = run_jobs(jobs, workers=workers)
-            after = os.times()
-            assert all(r['status'] == 'ok' for r in rows), rows
-            return sum(after[:4]) - sum(before[:4])
-
-        load_before = os.getloadavg()[0]
-        t1, cpu1 = _best(lambda: batch(1))
-        t2, cpu2 = _best(lambda: batch(2))
-        load = max(load_before, os.getloadavg()[0])
-        print(f'batch of {BATCH_SIZE} bags ({BATCH["overrides"]["duration"]:g} s each): '
-              f'--jobs 1 {t1:.2f} s, --jobs 2 {t2:.2f} s, speed-up {t1 / t2:.2f}x (target '
-              f'>= 1.6x; {os.cpu_count()} CPUs, 1-min load average up to {load:.1f}, this '
-              f'benchmark included)')
-        print(f'  CPU time of the batch (this process and its workers): --jobs 1 '
-              f'{cpu1:.2f} s (BLAS may use both cores), --jobs 2 {cpu2:.2f} s, i.e. '
-              f'{cpu2 / 2:.2f} s of wall time on two idle cores split evenly '
-              f'({t1 / (cpu2 / 2):.2f}x the --jobs 1 wall time)')
+        speedups = {duration: _batch(config, config_path, options, work / f'batch{duration:g}',
+                                     duration)
+                    for duration in BATCH_DURATIONS}
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return [
@@ -217,9 +233,10 @@ def main() -> list[Row]:
             f'read+decode {read_rate:.0f} ({tool_rate / read_rate:.2f}x)'),
         Row('replay', 'estimator updates alone, IMU msg/s', f'{n_imu / t_est:.0f}',
             'replay >= 20000 needs this well above 20000'),
-        Row('replay', f'--jobs 2 vs --jobs 1, {BATCH_SIZE} bags', f'{t1 / t2:.2f}x',
-            f'>= 1.6x (load average {load:.1f} on {os.cpu_count()} CPUs; from CPU time '
-            f'{t1 / (cpu2 / 2):.2f}x)'),
+        *(Row('replay', f'--jobs 2 vs --jobs 1, {BATCH_SIZE} bags of {duration:g} s',
+              f'{t1 / t2:.2f}x', f'>= 1.6x (load average {load:.1f} on {os.cpu_count()} CPUs; '
+              f'from CPU time {t1 / (cpu2 / 2):.2f}x)')
+          for duration, (t1, t2, cpu2, load) in speedups.items()),
     ]
 
 
