@@ -207,10 +207,10 @@ state of a simulation before the wheels lift (``tank_semitrailer.yaml``), the la
 of ``predict_rk4`` at this step (the yaw plane on its 0.09 s grid, ``prediction_yaw_step``) is
 2.5 ms on the shipped 20 m/s J-turn and 4.8 ms on the double lane change (16.7 m/s, its
 driver); the peak-LTR error without a lift is below 5e-4.  The yaw plane's own grid changes
-these by 0.02 ms and 2e-5 (RK4 of the whole state at 30 ms: 2.5 and 4.8 ms as well).  A few ms
-of TTR are nothing for a warning whose thresholds are 1 and 2.5 s.  40 ms would not be stable: with the
-bump stops engaged ``|λ|`` reaches 77 1/s (``TTR_STABILITY``), ``h |λ| = 3.1 > 2.785``.
-``benchmarks/bench_simulate.py`` prints the comparison and the cost."""
+these by 0.02 ms and 2e-5 (RK4 of the whole state at 30 ms: 2.5 and 4.8 ms as well).  A few
+ms of TTR are nothing for a warning whose thresholds are 1 and 2.5 s.  40 ms would not be
+stable: with the bump stops engaged ``|λ|`` reaches 77 1/s (``TTR_STABILITY``),
+``h |λ| = 3.1 > 2.785``.  ``benchmarks/bench_simulate.py`` prints the comparison and the cost."""
 
 TTR_STABILITY = 0.5
 """Fraction of RK4's stability limit that ``prediction_step`` allows, ``h |λ|max <= 0.5·2.785``.
