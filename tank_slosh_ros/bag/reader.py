@@ -95,7 +95,12 @@ def read_errors() -> tuple[type[BaseException], ...]:
 
 
 class _Reader(AnyReader):
-    """``AnyReader`` whose type store comes from ``typestore.bag_typestore`` (shared)."""
+    """``AnyReader`` whose type store comes from ``typestore.bag_typestore`` (shared).
+
+    ``_open`` is the hook ``AnyReader.open`` calls (rosbags 0.11.9): its readers are entered
+    and its connections gathered as there; only the store is taken from the cache instead of
+    being built anew.  The store must not be registered into (it is shared).
+    """
 
     def _open(self) -> None:
         assert self.stack
