@@ -14,6 +14,7 @@ they have.  AnyReader yields log (receive) order, so ``InputBag.events`` sorts.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import sqlite3
@@ -115,6 +116,21 @@ class _Reader(AnyReader):
         self.connections = connections
 
 
+@functools.lru_cache(maxsize=64)
+def _jazzy_layout(store: Typestore, msgtype: str) -> bool:
+    """Whether ``msgtype`` of ``store`` hashes (RIHS01) as ROS 2 Jazzy's ``msgtype`` does.
+
+    Once per store and type: the bags of a fleet share their stores (``bag_typestore``,
+    never registered into), and the hashes cost ~1 ms a type.
+    """
+    from tank_slosh_ros.bag.typestore import shared_typestore
+
+    try:
+        return store.hash_rihs01(msgtype) == shared_typestore().hash_rihs01(msgtype)
+    except read_errors():
+        return False
+
+
 def is_bag(path: Path) -> bool:
     """Whether ``path`` is a bag: a rosbag2 folder or a ``.bag``/``.mcap``/``.db3`` file."""
     if path.is_dir():
@@ -179,7 +195,6 @@ class InputBag:
         self._default = typestore
         self._reader: Any = None
         self._cdr_store: Typestore | None = None
-        self._jazzy: Typestore | None = None
         self.roles: dict[int, str] = {}      # connection id -> role
         self.counts: dict[str, int] = {}
         self.topics: dict[str, str] = {}     # topic -> type
@@ -379,18 +394,9 @@ class InputBag:
         """Whether ``cdr``'s fixed layouts read ``msgtype`` of this bag (ROS 2, Jazzy's type).
 
         The bag's definition of the type (with its nested types) must hash (RIHS01) as
-        ROS 2 Jazzy's does.
+        ROS 2 Jazzy's does (``_jazzy_layout``).
         """
-        if self.ros1:
-            return False
-        if self._jazzy is None:
-            from tank_slosh_ros.bag.typestore import shared_typestore
-
-            self._jazzy = shared_typestore()
-        try:
-            return self.typestore.hash_rihs01(msgtype) == self._jazzy.hash_rihs01(msgtype)
-        except read_errors():
-            return False
+        return not self.ros1 and _jazzy_layout(self.typestore, msgtype)
 
     def _decoders(self) -> dict[str, Callable[[Connection, bytes, int, int], Event | None]]:
         """Per role: ``(connection, raw, log ns, seq) -> Event`` (``None``: unusable).
