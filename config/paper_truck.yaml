@@ -75,6 +75,10 @@ tank_slosh_monitor:
       error_ttr: 1.0                      # s
       hysteresis: 0.05
       hold_time: 1.0                      # s
+      min_duration: 0.05                  # s a level's condition must hold before it is raised
+      ltr_bandwidth: 3.0                  # Hz: the LTR that warns, low-passed (roll modes)
+      min_speed: 3.0                      # m/s: below it no dynamic-rollover warning
+      static_bandwidth: 0.2               # Hz: the LTR that warns below min_speed
     node:
       status_rate: 10.0                   # Hz
       diagnostics_rate: 1.0               # Hz

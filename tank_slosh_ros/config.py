@@ -282,6 +282,17 @@ MONITOR_PARAMETERS: tuple[Param, ...] = (
           'its threshold and the TTR this fraction above its threshold', '', 0.0, 0.5),
     Param('warning.hold_time', _D, 1.0, 'Shortest time a raised level is held before it may '
           'drop', 's', 0.0, 30.0),
+    Param('warning.min_speed', _D, 3.0, 'Below this speed no dynamic-rollover warning: the '
+          'level follows the static load transfer alone (warning.static_bandwidth)', 'm/s',
+          0.0, 30.0),
+    Param('warning.static_bandwidth', _D, 0.2, 'Below warning.min_speed the LTR that warns is '
+          'low-passed to this bandwidth: a side slope or a tilting load, not vibration', 'Hz',
+          0.01, 5.0),
+    Param('warning.ltr_bandwidth', _D, 3.0, 'The LTR that warns is low-passed to this '
+          'bandwidth (critically damped, -3 dB here): the roll modes of the load transfer',
+          'Hz', 0.1, 50.0),
+    Param('warning.min_duration', _D, 0.05, 'A level above OK is raised only when its '
+          'condition has held this long (stamp time)', 's', 0.0, 2.0),
     # -- node -----------------------------------------------------------------------------------
     Param('node.status_rate', _D, 10.0, 'Rate of rollover/status besides every level change',
           'Hz', 0.0, 1000.0, open_low=True),
@@ -354,7 +365,10 @@ class EstimatorSettings:
 
 @dataclass(frozen=True)
 class WarningSettings:
-    """Warning thresholds (``warning.*``): LTR dimensionless, TTR and hold time in s."""
+    """Warning thresholds (``warning.*``).
+
+    LTR dimensionless, TTR, hold time and minimum duration in s, speed in m/s, bandwidths in Hz.
+    """
 
     warn_ltr: float
     error_ltr: float
@@ -362,6 +376,10 @@ class WarningSettings:
     error_ttr: float
     hysteresis: float
     hold_time: float
+    min_speed: float
+    static_bandwidth: float
+    ltr_bandwidth: float
+    min_duration: float
 
 
 @dataclass(frozen=True)

@@ -400,12 +400,15 @@ def test_stale_and_recovery(semitrailer):
 
 
 def test_mounting_rotation_and_lever_arm():
-    base = make_config(**{'imu.position': [0.0, 0.0, 0.0]})
+    # Both IMUs on the semitrailer (behind the fifth wheel at -3.5 m): the attitude filter's
+    # kinematic reference is the unit's own (the point without lateral velocity), so the two
+    # see the same rigid body only on the same unit.
+    base = make_config(**{'imu.position': [-5.0, 0.0, 0.0]})
     # IMU turned upside down and backwards (yaw pi, roll pi) 8 m behind and 1.3 m up
     turned = make_config(**{'imu.rotation': [math.pi, 0.0, math.pi],
                             'imu.position': [-8.0, 0.5, 1.3]})
     a, b = Estimator(base), Estimator(turned)
-    r = (-8.0, 0.5, 1.3)
+    r = (-3.0, 0.5, 1.3)   # from the base IMU
     outs_a, outs_b = [], []
     for k in range(1, 300):
         t = k * 0.01

@@ -13,14 +13,18 @@ from tank_slosh_ros.estimator.warning import WarningState
 from tank_slosh_ros.physics.sections import G0
 
 DEFAULTS = WarningSettings(warn_ltr=0.6, error_ltr=0.85, warn_ttr=2.5, error_ttr=1.0,
-                           hysteresis=0.05, hold_time=1.0)
+                           hysteresis=0.05, hold_time=1.0, min_speed=3.0, static_bandwidth=0.2,
+                           ltr_bandwidth=3.0, min_duration=0.0)
 
 
 def test_warning_escalates_at_once_and_holds():
     w = WarningState(DEFAULTS)
     assert w.update(0.0, ltr=0.1, peak_ltr=0.3, ttr=math.inf) == (Level.OK, False)
-    assert w.update(0.1, ltr=0.1, peak_ltr=0.9, ttr=math.inf) == (Level.ERROR, True)
-    assert 'LTR >= 0.85' in w.reason and 'predicted peak 0.90' in w.reason
+    # a predicted peak alone is advisory; the LTR now (or a lift within error_ttr) is ERROR
+    assert w.update(0.05, ltr=0.1, peak_ltr=0.9, ttr=math.inf) == (Level.WARN, True)
+    assert 'predicted peak LTR >= 0.6' in w.reason and 'predicted peak 0.90' in w.reason
+    assert w.update(0.1, ltr=0.9, peak_ltr=0.9, ttr=math.inf) == (Level.ERROR, True)
+    assert 'LTR >= 0.85' in w.reason
     # everything calm again, but the level is held for 1 s
     assert w.update(0.6, ltr=0.0, peak_ltr=0.1, ttr=math.inf) == (Level.ERROR, False)
     assert w.update(1.1, ltr=0.0, peak_ltr=0.1, ttr=math.inf) == (Level.OK, True)

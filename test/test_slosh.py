@@ -352,6 +352,28 @@ def test_rest_forces(name):
 
 
 def test_mirror_symmetry():
+    """Mirroring the excitation ``f_y -> -f_y`` mirrors the liquid.
+
+    Where the code can give it exactly: the right-hand side and the wrench at mirrored states
+    agree to the symmetry of the tabulated path spline (its knots mirror, its coefficients to
+    ~1e-11 relative; 1e-9 allowed).  The integrated responses are judged in units of the
+    integrator's tolerance: DOP853 picks its steps from the error estimate, which one ulp of the
+    state can move on another CPU (FMA, other BLAS kernels), so the mirrored run takes other
+    steps; each step keeps its local error below ``rtol = 1e-9``, and over the ~600 steps of 6 s
+    of a lightly damped oscillation the global difference stays below 1e-5 of the peak force
+    (3e-7 seen on two hosts)."""
+    model = LateralSlosh.from_section(ELLIPSE, 0.4, quadratic_damping=0.3)
+    rng = np.random.default_rng(11)
+    for theta, rate, f_y, f_z in rng.uniform([-1.2, -2.0, -6.0, 5.0], [1.2, 2.0, 6.0, 15.0],
+                                             (50, 4)):
+        d = lateral_derivatives(model, (theta, rate), f_y, f_z)
+        dm = lateral_derivatives(model, (-theta, -rate), -f_y, f_z)
+        np.testing.assert_allclose(dm, -np.asarray(d), rtol=1e-9, atol=1e-12)
+        w = lateral_wrench(model, (theta, rate), d, f_y, f_z)
+        wm = lateral_wrench(model, (-theta, -rate), dm, -f_y, f_z)
+        scale = model.mass * G0
+        np.testing.assert_allclose(wm, (-w[0], w[1], -w[2]), rtol=1e-9,
+                                   atol=1e-12 * scale * ELLIPSE.width)
     t = np.linspace(0.0, 6.0, 601)
     fy, fz = lane_change_input(t)
     fz = fz + 0.5 * np.sin(3.0 * t)
@@ -359,10 +381,10 @@ def test_mirror_symmetry():
     b = lateral_response(ELLIPSE, 0.4, t, -fy, fz, quadratic_damping=0.3)
     scale = np.max(np.abs(a['F_y']))
     for k, sign in (('F_y', -1), ('F_z', 1), ('M_x', -1)):
-        assert np.allclose(b[k], sign * a[k], atol=1e-7 * scale * (ELLIPSE.width if k == 'M_x'
-                                                                     else 1.0)), k
-    assert np.allclose(b['y_cg'], -a['y_cg'], atol=1e-6)  # integrator tolerance over 6 s
-    assert np.allclose(b['z_cg'], a['z_cg'], atol=1e-6)
+        assert np.allclose(b[k], sign * a[k], rtol=0.0,
+                           atol=1e-5 * scale * (ELLIPSE.width if k == 'M_x' else 1.0)), k
+    assert np.allclose(b['y_cg'], -a['y_cg'], atol=1e-5 * ELLIPSE.width)
+    assert np.allclose(b['z_cg'], a['z_cg'], atol=1e-5 * ELLIPSE.width)
 
 
 @pytest.mark.parametrize('name', list(SECTIONS))

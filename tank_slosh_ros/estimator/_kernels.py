@@ -11,9 +11,9 @@ over a first-order hold, the centroids and the load transfer.  The Python versio
 ``slosh.tank_wrench`` to round-off, so a change of the physics shows up there.
 
 The forward prediction's pieces are here too (``prediction.Predictor``): ``predict`` (the
-coupled start state from the estimate, then ``physics._kernels.predict_rk4``), the observer's
-``observer_step`` and the matrix exponential ``expm``, all without numpy linear algebra
-(``test/test_estimator_prediction.py`` checks them).
+coupled start state from the estimate, then ``physics._kernels.predict_rk4``) and the yaw-plane
+observer's ``kalman_step`` (``observer.YawObserver``), without numpy linear algebra
+(``test/test_estimator_prediction.py`` and ``test/test_estimator_observer.py`` check them).
 
 Array layouts (``nc`` compartments):
 
@@ -44,8 +44,8 @@ from tank_slosh_ros.physics._kernels import (
     slosh_wrench,
 )
 
-__all__ = ['at_origin', 'attitude_step', 'centroids', 'derivatives', 'expm', 'gravity_angles',
-           'imu_step', 'load_transfer', 'observer_step', 'predict', 'rest_states', 'rk4_step',
+__all__ = ['at_origin', 'attitude_step', 'centroids', 'derivatives', 'gravity_angles',
+           'imu_step', 'kalman_step', 'load_transfer', 'predict', 'rest_states', 'rk4_step',
            'roll_pitch', 'rotate', 'sample', 'wrench']
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -268,9 +268,16 @@ def load_transfer(lp, share, half, static, f, w, wd, roll, liq, groups_out):
                 delta[i] = cap
                 free[i] = 0.0
     total_delta = 0.0
+    n_free = 0
     for i in range(n):
         groups_out[i] = max(-1.0, min(1.0, delta[i] / (static[i] * scale)))
+        if free[i] != 0.0:
+            n_free += 1
+        else:
+            groups_out[i] = math.copysign(1.0, delta[i])   # capped: exactly ±1
         total_delta += delta[i]
+    if n_free == 0:
+        return math.copysign(1.0, total_delta)   # every group lifted: exactly ±1
     return max(-1.0, min(1.0, total_delta / weight))
 
 
@@ -343,8 +350,9 @@ def roll_pitch(r, x, y, z, w):
 def gravity_angles(fx, fy, fz, speed, yaw_rate, accel):
     """Roll and pitch (rad) of the specific force with ``u r`` and ``u̇`` taken out.
 
-    ``φ_acc = atan2(f_y - u r, f_z)``, ``θ_acc = atan2(-(f_x - u̇), √((f_y - u r)² + f_z²))``
-    (``attitude`` module docstring).
+    ``f`` is the specific force at the IMU's unit's point without lateral velocity (``attitude``
+    module docstring), where the kinematic acceleration is ``(u̇, u r)``:
+    ``φ_acc = atan2(f_y - u r, f_z)``, ``θ_acc = atan2(-(f_x - u̇), √((f_y - u r)² + f_z²))``.
     """
     g_y = fy - speed * yaw_rate
     g_x = fx - accel
@@ -352,12 +360,16 @@ def gravity_angles(fx, fy, fz, speed, yaw_rate, accel):
 
 
 @_jit_leaf
-def attitude_step(phi, theta, dt, tau, fx, fy, fz, p, q, r, speed, accel):
+def attitude_step(phi, theta, dt, tau, fx, fy, fz, p, q, r, speed, accel, gate, gate_accel):
     """One step of the complementary filter (``attitude`` module docstring), rad.
 
     ``φ̇ = p + (q sin φ + r cos φ) tan θ``, ``θ̇ = q cos φ - r sin φ`` (Fossen 2011 eq. 2.41)
-    integrated over ``dt`` (s) and pulled to the accelerometer's angles with the first-order
-    gain ``dt/(τ + dt)`` (Mahony, Hamel & Pflimlin 2008), stable for any ``dt``.
+    integrated over ``dt`` (s) and pulled to the accelerometer's angles (``gravity_angles``)
+    with the first-order gain ``dt/(τ + dt)`` (Mahony, Hamel & Pflimlin 2008), stable for any
+    ``dt``, times ``1/(1 + (ṙ_s/gate)²)`` with the smoothed yaw acceleration ``ṙ_s =
+    gate_accel`` (rad/s²; ``gate`` 0: no gate): in a yaw transient the point's kinematics
+    (tyre slip moving the point without lateral velocity) are least known, and the gyro
+    carries the roll alone.
     """
     sp, cp = math.sin(phi), math.cos(phi)
     ct = math.cos(theta)
@@ -367,6 +379,8 @@ def attitude_step(phi, theta, dt, tau, fx, fy, fz, p, q, r, speed, accel):
     yaw_rate = (q * sp + r * cp) / ct if abs(ct) > 1e-6 else r
     phi_acc, theta_acc = gravity_angles(fx, fy, fz, speed, yaw_rate, accel)
     k = dt / (tau + dt)
+    if gate > 0.0:
+        k /= 1.0 + (gate_accel / gate) ** 2
     return (phi + phi_dot * dt + k * (phi_acc - phi),
             theta + theta_dot * dt + k * (theta_acc - theta))
 
@@ -394,18 +408,30 @@ IN_SIZE = 16
 ``(x, y, z, w)``, 1 to use it, stamp (s), time since the last accepted sample (s; 0 on the
 first), 1 on the first sample of a time line, speed (m/s) and its rate (m/s²; 0 unknown)."""
 CP_ROT, CP_POS, CP_AXIS, CP_TAU_ATT, CP_TAU_WD, CP_TAU_G, CP_TIMEOUT, CP_G_BAD, CP_G_GOOD, \
-    CP_G_MIN, CP_G_MAX, CP_H_MAX = 0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22
-CP_SIZE = 23
+    CP_G_MIN, CP_G_MAX, CP_H_MAX, CP_ZERO, CP_GATE = \
+    0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24
+CP_SIZE = 25
 """``cp``: ``R`` row-major (9), IMU position (3, m), roll-axis point ``(x_G, h_r)`` (m), time
 constants of attitude, ``ω̇`` and gravity filters (s), IMU timeout (s), gravity angles bad /
-good again (rad), specific-force magnitude range (m/s²), longest liquid sub-step (s)."""
-ST_GRAV, ST_GRAV_T, ST_GRAV_OK, ST_F, ST_W, ST_WD, ST_ROLL, ST_PITCH = 0, 3, 4, 5, 8, 11, 14, 15
-ST_SIZE = 16
+good again (rad), specific-force magnitude range (m/s²), longest liquid sub-step (s), x of the
+IMU's unit's point without lateral velocity (m, base_link; y = z = 0 there), the attitude
+filter's yaw acceleration gate (rad/s²; 0: none)."""
+ST_GRAV, ST_GRAV_T, ST_GRAV_OK, ST_F, ST_W, ST_WD, ST_ROLL, ST_PITCH, ST_RD = \
+    0, 3, 4, 5, 8, 11, 14, 15, 16
+ST_SIZE = 18
 """``st``: low-passed specific force (3) and its stamp (NaN: none), 1 while it points up; the
-last accepted sample's specific force at the origin (3), rate (3), ``ω̇`` (3); roll, pitch."""
-AUX_ROLL, AUX_LATERAL, AUX_G_NORM, AUX_G_ANGLE, AUX_THETA = 0, 1, 2, 3, 4
+last accepted sample's specific force at the origin (3), rate (3), ``ω̇`` (3); roll, pitch;
+the yaw acceleration ``ṙ`` smoothed by two more stages of ``YAW_ACCEL_TAU`` (2)."""
+
+YAW_ACCEL_TAU = 0.1
+"""s, each of the two stages that smooth ``ṙ`` for the attitude gate and the steering gain's
+steadiness test: with white gyro noise of density ``S`` (rad²/s) the smoothed ``ṙ`` has the
+standard deviation ``√(S/(8τ³))`` — 0.002 rad/s² for 0.002 rad/s of noise at 200 Hz, against
+~0.1 rad/s² from ``CP_TAU_WD``'s single stage alone."""
+AUX_ROLL, AUX_LATERAL, AUX_G_NORM, AUX_G_ANGLE, AUX_IMU_LATERAL, AUX_THETA = 0, 1, 2, 3, 4, 5
 """``aux``: roll (rad), lateral acceleration (m/s²), the filtered specific force's magnitude
-(m/s²) and angle from +z (rad), then each compartment's free-surface angle ``θ`` (rad)."""
+(m/s²) and angle from +z (rad), the lateral specific force at the IMU levelled by the roll
+(m/s², the observer's measurement), then each compartment's free-surface angle ``θ`` (rad)."""
 ACCEPTED, BAD_ORIENTATION, GRAVITY_RECOVERED = 1, 2, 4
 """``imu_step``'s flags."""
 
@@ -419,8 +445,9 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
        a gap over ``CP_TIMEOUT``): not within ``CP_G_BAD`` of +z (``CP_G_GOOD`` to come back)
        or outside the magnitude range: return 0, nothing else changed.
     2. ``ω = R ω_imu``; roll and pitch from the quaternion if asked and its norm is 0.5-1.5
-       (``BAD_ORIENTATION`` otherwise), else the complementary filter (reset from the
-       accelerometer on a first sample).
+       (``BAD_ORIENTATION`` otherwise), else the complementary filter on the specific force
+       moved to the IMU's unit's point without lateral velocity (``CP_ZERO``, gated by
+       ``CP_GATE``; reset from the accelerometer on a first sample).
     3. ``ω̇`` by differences low-passed (``CP_TAU_WD``), then ``f`` at the base_link origin.
     4. The liquid: reset to rest under ``f`` on a first sample, else one ``sample`` step over
        the first-order hold from the last sample (sub-steps of at most ``CP_H_MAX``), with its
@@ -479,13 +506,30 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
         az = st[ST_WD + 2] + k * ((wz - st[ST_W + 2]) / dt - st[ST_WD + 2])
     fx, fy, fz = at_origin(fbx, fby, fbz, wx, wy, wz, ax, ay, az, cp[CP_POS], cp[CP_POS + 1],
                            cp[CP_POS + 2])
+    if first:
+        st[ST_RD], st[ST_RD + 1] = 0.0, 0.0
+    else:
+        k = dt / (YAW_ACCEL_TAU + dt)
+        st[ST_RD] += k * (az - st[ST_RD])
+        st[ST_RD + 1] += k * (st[ST_RD] - st[ST_RD + 1])
+    rd = st[ST_RD + 1]
     speed, accel = inp[IN_SPEED], inp[IN_ACCEL]
     if not have_q:
+        # the specific force at the unit's point without lateral velocity, by rigid-body
+        # kinematics; the yaw acceleration is the gyro's raw difference (unlagged: at the
+        # lever arms of a truck its lag shows, and its noise telescopes in the filter), roll
+        # and pitch accelerations low-passed (their raw noise times the IMU's height would not)
         if first:
-            roll, pitch = gravity_angles(fx, fy, fz, speed, wz, accel)
+            rx, ry, rz = 0.0, 0.0, 0.0
         else:
-            roll, pitch = attitude_step(st[ST_ROLL], st[ST_PITCH], dt, cp[CP_TAU_ATT], fx, fy,
-                                        fz, wx, wy, wz, speed, accel)
+            rx, ry, rz = ax, ay, (wz - st[ST_W + 2]) / dt
+        px, py, pz = at_origin(fbx, fby, fbz, wx, wy, wz, rx, ry, rz,
+                               cp[CP_POS] - cp[CP_ZERO], cp[CP_POS + 1], cp[CP_POS + 2])
+        if first:
+            roll, pitch = gravity_angles(px, py, pz, speed, wz, accel)
+        else:
+            roll, pitch = attitude_step(st[ST_ROLL], st[ST_PITCH], dt, cp[CP_TAU_ATT], px, py,
+                                        pz, wx, wy, wz, speed, accel, cp[CP_GATE], rd)
     st[ST_ROLL], st[ST_PITCH] = roll, pitch
     # 4. the liquid, its wrench and the LTR
     x = np.empty(16)
@@ -511,17 +555,13 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
     f_gz = fz - ay * x_g + wx * (wz * x_g - wx * h) - wy * wy * h
     aux[AUX_ROLL] = roll
     aux[AUX_LATERAL] = math.cos(roll) * f_gy - math.sin(roll) * f_gz
+    aux[AUX_IMU_LATERAL] = math.cos(roll) * fby - math.sin(roll) * fbz
     for c in range(states.shape[0]):
         aux[AUX_THETA + c] = states[c, 0]
     return flags
 
 
 # -- forward prediction (prediction.Predictor) -------------------------------------------------
-_EXPM_TERMS = 18
-"""Taylor terms of ``expm`` after scaling to ``‖A‖₁ <= 1/2``: remainder below
-``0.5¹⁸/18! < 1e-21`` relative, far below round-off."""
-
-
 @_jit_leaf
 def _matmul(a, b, out):
     """``out = a b`` of square matrices by loops (numba's ``@`` would call BLAS)."""
@@ -534,81 +574,139 @@ def _matmul(a, b, out):
             out[i, j] = acc
 
 
-@_jit
-def expm(a):
-    """Matrix exponential ``e^A`` by scaling and squaring of its Taylor series.
+_KF_MAX_STEP = 0.02
+"""Longest sub-step of ``kalman_step``'s prediction, s: ``|λ| h <= 0.07`` at the yaw plane's
+fastest mode above 2 m/s (3.4 1/s), where the ``h³`` Taylor series of ``e^{A h}`` is exact to
+1e-5 (2e-6 at ``|λ| h = 0.05``)."""
 
-    ``e^A = (e^{A/2^s})^{2^s}`` with ``s`` the least making ``‖A/2^s‖₁ <= 1/2`` and
-    ``_EXPM_TERMS`` terms of the series of ``e^{A/2^s}`` (Moler & Van Loan, "Nineteen dubious
-    ways to compute the exponential of a matrix, twenty-five years later", SIAM Review 45(1),
-    2003, method 3).  For the observer's ``5 x 5`` zero-order-hold matrices it agrees with
-    ``scipy.linalg.expm`` to round-off, without the LAPACK/BLAS calls that wake OpenBLAS's
-    spinning worker threads.
+
+@_jit
+def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov):
+    """One Kalman filter step of the yaw-plane observer (``observer`` module docstring).
+
+    Prediction over ``dt`` (sub-steps of at most ``_KF_MAX_STEP``) with
+    ``Φ = I + A h + A²h²/2 + A³h³/6``, ``Γ = (I h + A h²/2 + A²h³/6) B``, ``Q_d = diag(q) h``;
+    then the update with ``z = (z_r, z_a)``, ``H``, ``D δ`` and ``R = diag(r)`` in Joseph form
+    ``P = (I - K H) P (I - K H)ᵀ + K R Kᵀ`` (Bucy & Joseph 1968; Simon, *Optimal State
+    Estimation*, 2006, eq. 5.19), stable to round-off.
 
     Args:
-        a: ``(n, n)`` matrix (here 1/s times s: dimensionless).
+        a: ``A`` (n x n, 1/s) of the yaw plane.
+        b: ``B`` (n,), per rad.
+        h: Measurement matrix (2 x n).
+        d: Steering column of the measurements (2,).
+        q: Process noise densities (n,).
+        r: Measurement variances (2,).
+        w: State (n,), updated in place.
+        p: Covariance (n x n), updated in place.
+        steer: Effective road-wheel angle over the step, rad.
+        z_r: Measured yaw rate, rad/s.
+        z_a: Measured lateral acceleration, m/s².
+        dt: Step, s (0: update only).
+        innov: ``(ν_r, ν_a, S_rr, S_aa)`` out.
 
     Returns:
-        ``e^A``, ``(n, n)``.
-    """
-    n = a.shape[0]
-    norm = 0.0
-    for j in range(n):
-        col = 0.0
-        for i in range(n):
-            col += abs(a[i, j])
-        norm = max(norm, col)
-    s = 0
-    while norm > 0.5:
-        norm *= 0.5
-        s += 1
-    scale = 0.5 ** s
-    x = a * scale
-    out = np.eye(n)
-    term = np.eye(n)
-    tmp = np.empty((n, n))
-    for k in range(1, _EXPM_TERMS + 1):
-        _matmul(term, x, tmp)
-        for i in range(n):
-            for j in range(n):
-                term[i, j] = tmp[i, j] / k
-                out[i, j] += term[i, j]
-    for _ in range(s):
-        _matmul(out, out, tmp)
-        out[:, :] = tmp
-    return out
-
-
-@_jit
-def observer_step(phi, gamma, w, steer):
-    """``w ← Φ w + Γ δ`` in place: one zero-order-hold step of the yaw-plane observer.
-
-    Args:
-        phi: ``(n, n)`` state transition ``Φ``.
-        gamma: ``(n,)`` input column ``Γ``, per rad.
-        w: ``(n,)`` observer state (m/s, rad/s, rad), overwritten.
-        steer: Road-wheel angle ``δ`` held over the step, rad.
+        The normalised innovation squared ``νᵀ S⁻¹ ν``.
     """
     n = w.shape[0]
+    phi = np.empty((n, n))
+    gam = np.empty(n)
+    tmp = np.empty((n, n))
+    a2 = np.empty((n, n))
+    _matmul(a, a, a2)
+    n_sub = max(1, math.ceil(dt / _KF_MAX_STEP - 1e-9)) if dt > 0.0 else 0
+    hs = dt / n_sub if n_sub else 0.0
+    if n_sub:
+        a3 = np.empty((n, n))
+        _matmul(a2, a, a3)
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                eye = 1.0 if i == j else 0.0
+                phi[i, j] = eye + a[i, j] * hs + a2[i, j] * hs * hs / 2.0 \
+                    + a3[i, j] * hs * hs * hs / 6.0
+                acc += (eye * hs + a[i, j] * hs * hs / 2.0
+                        + a2[i, j] * hs * hs * hs / 6.0) * b[j]
+            gam[i] = acc
     new = np.empty(n)
+    for _ in range(n_sub):
+        for i in range(n):
+            acc = gam[i] * steer
+            for j in range(n):
+                acc += phi[i, j] * w[j]
+            new[i] = acc
+        w[:] = new
+        _matmul(phi, p, tmp)
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for k in range(n):
+                    acc += tmp[i, k] * phi[j, k]
+                p[i, j] = acc
+            p[i, i] += q[i] * hs
+    # update
+    ph = np.empty((n, 2))      # P Hᵀ
     for i in range(n):
-        acc = gamma[i] * steer
+        for m in range(2):
+            acc = 0.0
+            for k in range(n):
+                acc += p[i, k] * h[m, k]
+            ph[i, m] = acc
+    s00 = r[0]
+    s01 = 0.0
+    s11 = r[1]
+    for k in range(n):
+        s00 += h[0, k] * ph[k, 0]
+        s01 += h[0, k] * ph[k, 1]
+        s11 += h[1, k] * ph[k, 1]
+    det = s00 * s11 - s01 * s01
+    nu0 = z_r - d[0] * steer
+    nu1 = z_a - d[1] * steer
+    for k in range(n):
+        nu0 -= h[0, k] * w[k]
+        nu1 -= h[1, k] * w[k]
+    innov[0], innov[1], innov[2], innov[3] = nu0, nu1, s00, s11
+    if not det > 0.0:
+        return 0.0
+    i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+    gk = np.empty((n, 2))
+    for i in range(n):
+        gk[i, 0] = ph[i, 0] * i00 + ph[i, 1] * i01
+        gk[i, 1] = ph[i, 0] * i01 + ph[i, 1] * i11
+        w[i] += gk[i, 0] * nu0 + gk[i, 1] * nu1
+    ikh = np.empty((n, n))
+    for i in range(n):
         for j in range(n):
-            acc += phi[i, j] * w[j]
-        new[i] = acc
+            ikh[i, j] = (1.0 if i == j else 0.0) - gk[i, 0] * h[0, j] - gk[i, 1] * h[1, j]
+    _matmul(ikh, p, tmp)
     for i in range(n):
-        w[i] = new[i]
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += tmp[i, k] * ikh[j, k]
+            acc += gk[i, 0] * r[0] * gk[j, 0] + gk[i, 1] * r[1] * gk[j, 1]
+            p[i, j] = acc
+    # symmetric to round-off
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = 0.5 * (p[i, j] + p[j, i])
+            p[i, j] = m
+            p[j, i] = m
+    return nu0 * (i00 * nu0 + i01 * nu1) + nu1 * (i01 * nu0 + i11 * nu1)
 
 
 @_jit
 def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed, ltr_gain,
-            ltr, roll, roll_rate, axle_share, horizon, step, yaw_step, lift_margin):
+            ltr, roll, roll_rate, axle_share, horizon, step, yaw_step, lift_margin, lateral,
+            eq_ay, eq_susp, eq_heave):
     """The coupled state from the estimate, then ``physics._kernels.predict_rk4`` from it.
 
     The start state of ``prediction``'s module docstring: speed ``u``, the observer's yaw-plane
     state ``w``, axle roll ``φ_u = asin(LTR W / Σ k_t T)`` (clipped to ±90°) at
-    ``axle_share`` of the sprung roll rate, sprung roll and rate, heave 0, each slosh angle
-    and rate from the liquid's ``states``.
+    ``axle_share`` of the sprung roll rate; the suspension roll ``φ_s - φ_u`` and the heave of
+    the roll plane's equilibrium under the measured lateral acceleration (``eq_*``, odd and
+    even in ``a_y``), or the measured sprung roll once every inner wheel is off; the measured
+    sprung roll rate; each slosh angle and rate from the liquid's ``states``.
 
     Args:
         yp: Yaw-plane parameters.
@@ -631,6 +729,11 @@ def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed
         step: RK4 step of the roll plane, s.
         yaw_step: Longest RK4 step of the yaw plane, s.
         lift_margin: ``|LTR| >= 1 - lift_margin`` counts as every inner wheel off.
+        lateral: Measured lateral acceleration, m/s² (+left).
+        eq_ay: ``(m,)`` ascending steady lateral acceleration ``a_y >= 0`` of the equilibrium
+            path, m/s² (``physics.rollover.equilibrium_path``).
+        eq_susp: ``(m,)`` its suspension roll ``φ_s - φ_u``, rad.
+        eq_heave: ``(m,)`` its axle heave, m.
 
     Returns:
         ``(ttr, peak)``: s (``inf`` if none) and the largest ``|LTR|``.
@@ -642,8 +745,13 @@ def predict(yp, rp, lq, cf, w, lat_coord, lon_coord, states, steer, accel, speed
     x[3] = speed
     for i in range(ny - 4):
         x[4 + i] = w[i]
-    x[ny + 1] = math.asin(max(-1.0, min(1.0, ltr * ltr_gain)))
-    x[ny + 2] = roll
+    phi_u = math.asin(max(-1.0, min(1.0, ltr * ltr_gain)))
+    x[ny + 1] = phi_u
+    if abs(ltr) >= 1.0 - lift_margin:
+        x[ny + 2] = roll
+    else:
+        x[ny] = np.interp(abs(lateral), eq_ay, eq_heave)
+        x[ny + 2] = phi_u + math.copysign(np.interp(abs(lateral), eq_ay, eq_susp), lateral)
     x[ny + n + 1] = axle_share * roll_rate
     x[ny + n + 2] = roll_rate
     for j in range(lat_coord.shape[0]):

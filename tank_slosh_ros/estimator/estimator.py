@@ -39,13 +39,15 @@ import numpy as np
 
 from tank_slosh_ros.config import Config
 from tank_slosh_ros.estimator import _kernels
+from tank_slosh_ros.estimator.attitude import YAW_ACCEL_GATE
 from tank_slosh_ros.estimator.frames import Mounting
 from tank_slosh_ros.estimator.inputs import FillInput, ScalarInput
 from tank_slosh_ros.estimator.liquid import LiquidModel
 from tank_slosh_ros.estimator.ltr import LoadTransfer
+from tank_slosh_ros.estimator.observer import MIN_SPEED, YawObserver
 from tank_slosh_ros.estimator.prediction import Predictor
 from tank_slosh_ros.estimator.types import EstimatorOutput, ImuSample, Level
-from tank_slosh_ros.estimator.warning import WarningState
+from tank_slosh_ros.estimator.warning import LoadTransferFilter, WarningState
 from tank_slosh_ros.physics.sections import G0
 
 __all__ = ['Estimator']
@@ -79,6 +81,20 @@ _SPEED_LIMIT = (-20.0, 70.0)
 """Plausible forward speed, m/s."""
 
 
+def _zero_slip_x(vehicle, on_trailer: bool) -> float:
+    """X (m, base_link) of the point without lateral velocity of the IMU's unit.
+
+    The cornering-stiffness weighted mean x of the unit's unsteered axle groups (the semitrailer's
+    for an IMU behind the fifth wheel): the kinematic rear axle of a single-track model
+    (``attitude`` module docstring).  A unit without unsteered groups: all of its groups.
+    """
+    groups = [a for a in vehicle.axle_groups if a.on_trailer == on_trailer] \
+        if vehicle.trailer is not None else list(vehicle.axle_groups)
+    rear = [a for a in groups if not a.steered] or groups
+    total = sum(a.cornering_stiffness for a in rear)
+    return sum(a.cornering_stiffness * a.x for a in rear) / total
+
+
 class Estimator:
     """Rollover estimator of one configured vehicle (see the module docstring).
 
@@ -103,6 +119,11 @@ class Estimator:
         self.predictor = Predictor(vehicle, config.tank, horizon=est.horizon,
                                    rate=est.prediction_rate)
         self.warning = WarningState(settings.warning)
+        self.ltr_filter = LoadTransferFilter(settings.warning.ltr_bandwidth)
+        self.lateral_filter = LoadTransferFilter(settings.warning.ltr_bandwidth)
+        self.static_filter = LoadTransferFilter(settings.warning.static_bandwidth)
+        self._imu_x = float(settings.imu.position[0])
+        self.observer = YawObserver(self.predictor.model, self._imu_x)
         jump = est.imu_timeout
         self.steering = ScalarInput('steering', 'rad', -_STEER_LIMIT, _STEER_LIMIT,
                                     timeout=est.input_timeout, jump=jump)
@@ -137,6 +158,8 @@ class Estimator:
         cp[_kernels.CP_G_BAD] = _GRAVITY_BAD
         cp[_kernels.CP_G_GOOD] = _GRAVITY_GOOD
         cp[_kernels.CP_G_MIN], cp[_kernels.CP_G_MAX] = _GRAVITY_MAGNITUDE
+        cp[_kernels.CP_ZERO] = _zero_slip_x(vehicle, self.observer.on_trailer)
+        cp[_kernels.CP_GATE] = YAW_ACCEL_GATE
         self._use_liquid()
         self.reset()
 
@@ -161,8 +184,13 @@ class Estimator:
         self._peak = math.nan
         self._ttr = math.inf
         self._pred_stamp = math.nan
+        self._prev_peak, self._prev_lift = math.nan, -math.inf
         self._was_imu_only = True
         self.predictor.reset()
+        self.observer.reset()
+        self.ltr_filter.reset()
+        self.lateral_filter.reset()
+        self.static_filter.reset()
         self.warning.reset()
         # steering and speed keep their values: their stamps decide whether they are fresh on
         # the new time line, and their holders follow a time line of their own
@@ -192,6 +220,7 @@ class Estimator:
         self.liquid.set_tank(tank)
         self.load.set_tank(tank)
         self.predictor.set_tank(tank)
+        self.observer = YawObserver(self.predictor.model, self._imu_x, gain=self.observer.gain)
         self._use_liquid()
 
     # -- IMU ------------------------------------------------------------------------------------
@@ -283,8 +312,8 @@ class Estimator:
             norm, angle = aux[_kernels.AUX_G_NORM], aux[_kernels.AUX_G_ANGLE]
             self._gravity_message = (
                 f'specific force {norm:.2f} m/s² at {math.degrees(angle):.0f}° from +z of '
-                f'base_link: expected +9.8 m/s² up at rest (REP 145); check imu.rotation and '
-                f'that linear_acceleration includes gravity')
+                f'base_link: expected +9.8 m/s² up at rest (REP 145); '
+                + self.mounting.diagnose(self._st[_kernels.ST_GRAV:_kernels.ST_GRAV + 3]))
             self._reject('gravity', self._gravity_message)
             self._stamp = math.nan  # restart cleanly once it is right again
             return None
@@ -305,9 +334,27 @@ class Estimator:
         ltr = vals[6]
         roll = aux[_kernels.AUX_ROLL]
         cg = vals[7 + ng:]
-        peak, ttr = self._prediction(stamp, fresh, speed, accel, ltr, roll,
-                                     float(self._st[_kernels.ST_W]))
-        level, changed = self.warning.update(stamp, ltr=ltr, peak_ltr=peak, ttr=ttr)
+        st = self._st
+        if fresh and speed >= MIN_SPEED:
+            self.observer.update(dt, steer=self.steering.value, speed=speed,
+                                 yaw_rate=float(st[_kernels.ST_W + 2]),
+                                 lateral=aux[_kernels.AUX_IMU_LATERAL],
+                                 yaw_accel=float(st[_kernels.ST_RD + 1]))
+        else:
+            self.observer.reset()
+        ltr_smooth = self.ltr_filter.update(stamp, ltr)
+        lateral = self.lateral_filter.update(stamp, aux[_kernels.AUX_LATERAL])
+        peak, ttr = self._prediction(stamp, fresh, speed, accel, ltr_smooth, roll,
+                                     float(st[_kernels.ST_W]), lateral)
+        # A level from the prediction needs two predictions in a row that show it (one
+        # prediction from a state that a single bad sample disturbed must not raise it).
+        w_peak = peak if math.isnan(self._prev_peak) else min(peak, self._prev_peak)
+        w_ttr = max(ttr, self._prev_lift - stamp)
+        level, changed = self.warning.update(
+            stamp, ltr=ltr_smooth, peak_ltr=w_peak, ttr=w_ttr,
+            speed=speed if speed_ok else math.inf,
+            static_ltr=self.static_filter.update(stamp, ltr),
+            disagrees=fresh and self.observer.disagrees)
         reason = self.warning.reason
         if not fresh:
             reason += '; IMU only: ' + self._missing(stamp) + ', no prediction'
@@ -327,28 +374,31 @@ class Estimator:
         return ' and '.join(f'no {name}' for name in gone)
 
     def _prediction(self, stamp: float, fresh: bool, speed: float, accel: float, ltr: float,
-                    roll: float, roll_rate: float) -> tuple[float, float]:
+                    roll: float, roll_rate: float, lateral: float) -> tuple[float, float]:
         """``(peak |LTR|, TTR)`` now: a new prediction when due, else the last one aged."""
         if not fresh:
             self._was_imu_only = True
             self._peak, self._ttr, self._pred_stamp = math.nan, math.inf, math.nan
+            self._prev_peak, self._prev_lift = math.nan, -math.inf
             return math.nan, math.inf
         if self._was_imu_only:
             self.predictor.reset()
             self._was_imu_only = False
         if self.predictor.due(stamp):
-            steer = self.steering.value
-            self.predictor.observe(stamp, steer, speed)
+            steer = self.steering.value * self.observer.gain.value
             try:
                 peak, ttr = self.predictor.predict(
                     stamp, steer=steer, speed=speed, accel=accel, ltr=ltr, roll=roll,
-                    roll_rate=roll_rate, slosh=self.liquid.states)
+                    roll_rate=roll_rate, slosh=self.liquid.states, yaw_state=self.observer.w,
+                    lateral=lateral)
                 self._model_error = ''
             except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
                 self._prediction_errors += 1
                 self._model_error = f'prediction failed at {stamp:.3f} s: {exc}'
                 peak, ttr = math.nan, math.inf
             self._predictions += 1
+            if not math.isnan(self._pred_stamp):
+                self._prev_peak, self._prev_lift = self._peak, self._pred_stamp + self._ttr
             self._peak, self._ttr, self._pred_stamp = peak, ttr, stamp
             return peak, ttr
         if math.isnan(self._pred_stamp):
@@ -427,15 +477,29 @@ class Estimator:
         fresh = self.steering.fresh(now) and self.speed.fresh(now)
         if self._model_error:
             model = ('error', self._model_error)
+        elif self._accepted == 0:
+            model = ('error' if self._received else 'missing',
+                     'no IMU sample accepted: nothing estimated')
         elif not fresh:
             model = ('ok', f'IMU only ({self._missing(now)}): liquid and LTR, no prediction')
         else:
             model = ('ok', f'liquid, LTR and prediction over {self.predictor.horizon:g} s')
+        ob = self.observer
         out['model'] = {'status': model[0], 'message': model[1],
                         'liquid_mass': self.liquid.mass, 'fills': list(self.liquid.fills),
                         'predictions': self._predictions,
                         'prediction_errors': self._prediction_errors,
                         'imu_only': not fresh, 'level': int(self.warning.level),
-                        'reason': self.warning.reason}
+                        'reason': self.warning.reason,
+                        'steering_gain': ob.gain.value, 'steering_gain_learned_s': ob.gain.learned,
+                        'innovation_nis': ob.nis,
+                        'innovation_yaw_rate': float(ob.innovation[0]),
+                        'innovation_lateral': float(ob.innovation[1]),
+                        'disagrees': ob.disagrees}
+        if ob.disagrees and model[0] == 'ok':
+            out['model']['status'] = 'warn'
+            out['model']['message'] = (f'model disagrees with sensors (innovation NIS '
+                                       f'{ob.nis:.1f}): prediction advisory only; '
+                                       + model[1])
         return out
 

@@ -16,6 +16,7 @@ frame) as ``R_wb = R_wi Rᵀ``; roll ``atan2(R_wb[2,1], R_wb[2,2])``, pitch ``-a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -64,6 +65,29 @@ class Mounting:
         """
         return _kernels.at_origin(*map(float, f_b), *map(float, omega), *map(float, omega_dot),
                                   *self.position)
+
+    def diagnose(self, f_b: Sequence[float]) -> str:
+        """Which IMU axis the specific force ``f_b`` (base_link, m/s²) lies on, and the fix.
+
+        ``f_b`` turned back into the IMU frame (``Rᵀ f_b``); its largest component names the
+        axis that points up, and the ``imu.rotation`` that maps that axis to +z of base_link
+        (REP 145).  Gravity fixes roll and pitch only: the rotation's yaw is not known from it.
+        """
+        r = self.matrix.reshape(3, 3)
+        f = r.T @ np.asarray(f_b, dtype=float)
+        if not np.all(np.isfinite(f)) or not np.any(f):
+            return 'check imu.rotation and that linear_acceleration includes gravity'
+        i = int(np.argmax(np.abs(f)))
+        sign = '+' if f[i] > 0.0 else '-'
+        axis = f'{sign}{"xyz"[i]}'
+        fix = {'+x': (0.0, -math.pi / 2), '-x': (0.0, math.pi / 2), '+y': (math.pi / 2, 0.0),
+               '-y': (-math.pi / 2, 0.0), '+z': (0.0, 0.0), '-z': (math.pi, 0.0)}[axis]
+        where = f'gravity lies on the IMU\'s {axis} axis ({f[i]:.2f} m/s²)'
+        if axis == '+z':
+            return (f'{where}: imu.rotation is as expected there; check that '
+                    f'linear_acceleration includes gravity and is in m/s²')
+        return (f'{where}: imu.rotation [{fix[0]:.4f}, {fix[1]:.4f}, 0.0] (plus the yaw of the '
+                f'mounting, which gravity does not show) puts it on +z of base_link')
 
     def roll_pitch(self, q: Sequence[float]) -> tuple[float, float]:
         """Roll and pitch of base_link (rad) from the IMU orientation quaternion ``(x, y, z, w)``.

@@ -5,41 +5,37 @@ Every ``1/estimator.prediction_rate`` s of stamp time (default 10 Hz) the couple
 run over ``estimator.horizon`` s (default 3 s) by ``physics.rollover.time_to_rollover`` with the
 road-wheel angle and the longitudinal acceleration held, from:
 
-- the yaw plane's lateral velocity, yaw rates and articulation from a yaw-plane observer (below),
-  the measured speed, position and heading zero (they do not enter the roll plane);
-- the roll plane from the estimate: sprung roll ``φ_s`` and its rate from the attitude and the
-  gyro; the axles' roll from the estimated LTR, ``sin φ_u = LTR W / Σ_g k_tg T_g`` (the tyre
-  forces of the roll plane give ``F_R - F_L = k_t T sin φ_u`` per group), so that the
-  prediction starts from the load transfer measured now rather than a transient, and its rate
-  the share ``K_s/(K_s + K_t)`` of the sprung roll rate (suspension and tyre roll stiffness in
-  series); heave 0; and each sloshing compartment's ``(θ, θ̇)`` (and ``(χ, χ̇)`` where the
-  model has longitudinal slosh) from the estimator's own slosh state (the same ``slosh``
-  models, so the angles mean the same).
+- the yaw plane's lateral velocity, yaw rates and articulation from the yaw-plane Kalman filter
+  (``estimator.observer``, closed on the gyro and the accelerometer), the measured speed,
+  position and heading zero (they do not enter the roll plane); the steering held is the
+  measured one times the observer's learned steering gain;
+- the roll plane in a state the model can be in: the axles' roll from the estimated LTR,
+  ``sin φ_u = LTR W / Σ_g k_tg T_g`` (the tyre forces of the roll plane give
+  ``F_R - F_L = k_t T sin φ_u`` per group), so that the prediction starts from the load
+  transfer estimated now; the suspension roll ``φ_s - φ_u`` and the axle heave of the roll
+  plane's static equilibrium under the measured lateral acceleration
+  (``physics.rollover.equilibrium_path``, tabulated per fill), so that the springs and bump
+  stops start where the turn puts them rather than where the attitude filter's roll (which an
+  accelerometer's lever arm or a road bank can bias) would, and the sprung mass does not
+  start with a spring moment the turn does not hold (which a suspension roll from the LTR of a
+  liquid mid-slosh would give: 0.1-0.15 of predicted LTR too much in a steady turn); once every
+  inner wheel is off (``|LTR| = 1``) the measured sprung roll instead.  Rates: the sprung roll
+  rate from the gyro, the axles' the share
+  ``K_s/(K_s + K_t)`` of it (suspension and tyre roll stiffness in series); and each sloshing
+  compartment's ``(θ, θ̇)`` (and ``(χ, χ̇)`` where the model has longitudinal slosh) from the
+  estimator's own slosh state (the same ``slosh`` models, so the angles mean the same).
 
 It gives the peak ``|LTR|`` over the horizon and the time until every inner wheel is off
 (``|LTR| = 1``), ``inf`` if that does not happen.
 
-Yaw-plane observer: no sensor gives the lateral velocity (or, on a tractor-semitrailer, the
-articulation), so they come from the yaw plane linearised about straight driving at the current
-speed, ``ẇ = A(u) w + B(u) δ`` with ``w = (v, r)`` or ``(v_1, r_1, γ, r_2)`` (finite differences
-of ``YawPlane.derivatives``, cached per 0.25 m/s of speed) and stepped exactly over each
-prediction interval with the steering held (zero-order hold: ``exp([[A, B], [0, 0]] dt)``;
-Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, 3rd ed., 1998, sec. 4.3.3;
-the exponential by ``estimator._kernels.expm``).
-It runs open loop on the measured steering and speed: model errors in the cornering stiffness
-show up as a wrong yaw rate, which the roll-plane start state partly absorbs because that one
-is measured.
-
 Cost: what does not change between predictions (the model's arrays, where each slosh angle
-sits in the state, the constants of the axle roll, the observer's matrices per speed bin and
-interval; the RK4 steps are cached per speed bin by ``CoupledModel.fastest_rate`` and
-``fastest_yaw_rate``) is kept, and
+sits in the state, the constants of the axle roll, the equilibrium table; the RK4 steps are
+cached per speed bin by ``CoupledModel.fastest_rate`` and ``fastest_yaw_rate``) is kept, and
 each prediction is one call of the compiled ``estimator._kernels.predict`` (start state, then
 ``physics._kernels.predict_rk4``: the same integration as ``physics.rollover.time_to_rollover``
-with ``method='rk4'``).  No numpy linear algebra runs in the observer or the prediction (the
-exponential and the observer step are compiled loops): a BLAS or LAPACK call wakes OpenBLAS's
-worker threads, which then spin for up to ~0.1 s on the other core (~30 % more CPU time in the
-100 Hz benchmark, for one ``expm`` per new interval).
+with ``method='rk4'``).  No numpy linear algebra runs per sample in the observer or the
+prediction (compiled loops): a BLAS or LAPACK call wakes OpenBLAS's worker threads, which then
+spin for up to ~0.1 s on the other core.
 """
 
 from __future__ import annotations
@@ -58,8 +54,8 @@ from tank_slosh_ros.physics.vehicle import Vehicle
 
 __all__ = ['Predictor']
 
-_SPEED_BIN = 0.25
-"""Speed resolution of the cached linear yaw-plane models, m/s."""
+_EQUILIBRIUM_STEP = 0.001
+"""Axle-roll step of the equilibrium table, rad (``_equilibria``)."""
 
 _MIN_SPEED = 1.0
 """Below this speed (m/s) nothing is predicted: a vehicle this slow does not roll over."""
@@ -72,6 +68,20 @@ def _coupled(vehicle: Vehicle, tank: Tank) -> CoupledModel:
     It keeps no state between calls of its right-hand side, so estimators may share it.
     """
     return CoupledModel(vehicle, tank)
+
+
+@functools.lru_cache(maxsize=16)
+def _equilibria(vehicle: Vehicle, tank: Tank) -> dict[str, np.ndarray]:
+    """``rollover.equilibrium_path`` in 1 mrad of axle roll, as the kernel's table.
+
+    1 mrad is ~1/20 of the axle roll at the first wheel lift of ``tank_semitrailer.yaml``;
+    suspension roll and heave are smooth in the lateral acceleration up to the lift, so linear
+    interpolation is within ~1e-5 rad there.
+    """
+    path = rollover.equilibrium_path(vehicle, tank, step=_EQUILIBRIUM_STEP)
+    return {'a_y': np.ascontiguousarray(path['a_y']),
+            'susp': np.ascontiguousarray(path['phi_s'] - path['phi_u']),
+            'z_u': np.ascontiguousarray(path['z_u'])}
 
 
 class Predictor:
@@ -90,8 +100,7 @@ class Predictor:
         self.period = 1.0 / float(rate)
         self.step: float | None = None
         """RK4 step of the prediction, s; ``None``: ``physics.rollover.prediction_step``."""
-        self._models: dict[tuple[float, ...], CoupledModel] = {}
-        self._linear: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._models: dict[tuple[float, ...], tuple[CoupledModel, dict]] = {}
         k_t = sum(0.5 * a.tyre_stiffness * a.track**2 for a in vehicle.axle_groups)
         k_s = vehicle.suspension_roll_stiffness
         self._axle_share = k_s / (k_s + k_t)
@@ -103,10 +112,10 @@ class Predictor:
         """Use the coupled model of ``tank``'s fills (built once per set of fills)."""
         key = tuple(c.fill for c in tank.compartments)
         if key not in self._models:
-            self._models[key] = _coupled(self.vehicle, tank)
-        self.model = m = self._models[key]
-        self._dyn = list(range(4, m.n_yaw))  # v, r (, γ, r_2) in the yaw state
-        self._linear.clear()
+            self._models[key] = (_coupled(self.vehicle, tank), _equilibria(self.vehicle, tank))
+        m, eq = self._models[key]
+        self.model = m
+        self._equilibrium = eq
         # Packed once per model: the kernel arrays, which compartment each slosh angle is, and
         # W / Σ k_t T for the axle roll from the LTR.
         self._arrays = m.kernel_arrays
@@ -117,57 +126,12 @@ class Predictor:
         self._n_compartments = len(tank.compartments)
 
     def reset(self) -> None:
-        """Forget the observer (driving straight) and the last prediction time."""
-        self.w = np.zeros(self.model.n_yaw - 4)
+        """Forget the last prediction time."""
         self.last = -math.inf
-        self._observed = -math.inf
 
     def due(self, stamp: float) -> bool:
         """Whether a prediction is due at ``stamp`` (s)."""
         return stamp - self.last >= self.period - 1e-9
-
-    def _discrete(self, speed: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(Φ, Γ)`` of the observer at ``speed`` (m/s) over ``dt`` (s), cached per bin."""
-        key = (round(speed / _SPEED_BIN), round(dt * 1000.0))
-        found = self._linear.get(key)
-        if found is not None:
-            return found
-        u = key[0] * _SPEED_BIN
-        yaw = self.model.yaw
-        x0 = yaw.initial_state(u)
-        n = len(self._dyn)
-        base = yaw.derivatives(x0, 0.0, 0.0)[0][self._dyn]
-        a = np.zeros((n, n))
-        eps = 1e-5
-        for j, idx in enumerate(self._dyn):
-            x = x0.copy()
-            x[idx] += eps
-            a[:, j] = (yaw.derivatives(x, 0.0, 0.0)[0][self._dyn] - base) / eps
-        b = (yaw.derivatives(x0, eps, 0.0)[0][self._dyn] - base) / eps
-        big = np.zeros((n + 1, n + 1))
-        big[:n, :n], big[:n, n] = a, b
-        e = _kernels.expm(big * (key[1] / 1000.0))  # no BLAS: module docstring
-        found = self._linear[key] = (np.ascontiguousarray(e[:n, :n]),
-                                     np.ascontiguousarray(e[:n, n]))
-        return found
-
-    def observe(self, stamp: float, steer: float, speed: float) -> None:
-        """Advance the yaw-plane observer to ``stamp`` (s).
-
-        Args:
-            stamp: Now, s.
-            steer: Road-wheel angle held since the last call, rad (+left).
-            speed: Forward speed, m/s.
-        """
-        dt = stamp - self._observed
-        self._observed = stamp
-        if not math.isfinite(dt) or dt <= 0.0:
-            return
-        if speed < _MIN_SPEED or dt > 1.0:
-            self.w[:] = 0.0
-            return
-        phi, gamma = self._discrete(speed, dt)
-        _kernels.observer_step(phi, gamma, self.w, float(steer))  # Φ w + Γ δ, no BLAS
 
     def _step(self, speed: float) -> float:
         """RK4 step at ``speed`` (m/s), s: ``self.step``, else ``rollover.prediction_step``.
@@ -182,7 +146,8 @@ class Predictor:
         return step
 
     def predict(self, stamp: float, *, steer: float, speed: float, accel: float, ltr: float,
-                roll: float, roll_rate: float, slosh: Sequence[Sequence[float]] | np.ndarray
+                roll: float, roll_rate: float, slosh: Sequence[Sequence[float]] | np.ndarray,
+                yaw_state: np.ndarray | None = None, lateral: float = 0.0
                 ) -> tuple[float, float]:
         """Run the coupled model ahead from the estimated state.
 
@@ -197,6 +162,9 @@ class Predictor:
             slosh: ``(θ, θ̇, χ, χ̇)`` (rad, rad/s) of every compartment, front to rear, lateral
                 and longitudinal (those that do not slosh, or planes the model has not, are
                 ignored; a missing ``χ, χ̇`` is 0), a sequence or an ``(n, 4)`` array.
+            yaw_state: The yaw plane's ``(v, r)`` or ``(v_1, r_1, γ, r_2)`` (m/s, rad/s, rad),
+                from ``observer.YawObserver``; ``None``: driving straight.
+            lateral: Measured lateral acceleration, m/s² (the suspension's start state).
 
         Returns:
             ``(peak |LTR|, TTR s)``; ``(nan, inf)`` below 1 m/s.
@@ -214,9 +182,12 @@ class Predictor:
         if states.ndim != 2 or states.shape[1] != 4 or states.shape[0] < self._n_compartments:
             raise ValueError(f'slosh must be (θ, θ̇, χ, χ̇) of {self._n_compartments} '
                              f'compartments, got shape {states.shape}')
+        w = np.zeros(self.model.n_yaw - 4) if yaw_state is None else yaw_state
+        eq = self._equilibrium
         ttr, peak = _kernels.predict(
-            *self._arrays, self.w, self._lat, self._lon, states, float(steer), float(accel),
+            *self._arrays, w, self._lat, self._lon, states, float(steer), float(accel),
             float(speed), self._ltr_gain, float(ltr), float(roll), float(roll_rate),
             self._axle_share, self.horizon, self._step(float(speed)),
-            rollover.prediction_yaw_step(self.model, float(speed)), rollover.LIFT_MARGIN)
+            rollover.prediction_yaw_step(self.model, float(speed)), rollover.LIFT_MARGIN,
+            float(lateral), eq['a_y'], eq['susp'], eq['z_u'])
         return float(peak), float(ttr)

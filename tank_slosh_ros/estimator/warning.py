@@ -1,13 +1,27 @@
 """Warning levels OK / WARN / ERROR / STALE with thresholds, hysteresis and a minimum hold.
 
 The risk is judged on two numbers: ``|LTR|``, the larger of now and the predicted peak over the
-horizon, and the time-to-rollover ``TTR``:
+horizon, and the time-to-rollover ``TTR``.  The LTR "now" is the estimate low-passed to the
+load transfer's physical bandwidth (``ltr_bandwidth``, 3 Hz: two first-order stages of
+``ω_p = 2π f/0.6436``, critically damped, -3 dB at ``f``; the sprung and liquid roll modes of a
+tank truck are 0.5-2 Hz, so a real load transfer passes and a 10 ms spike of the accelerometer
+is cut to a tenth):
 
-- ERROR ("imminent") when ``|LTR| >= error_ltr`` or ``TTR <= error_ttr``;
-- WARN ("advisory") when ``|LTR| >= warn_ltr`` or ``TTR <= warn_ttr``;
+- ERROR ("imminent") when the LTR now reaches ``error_ltr`` or ``TTR <= error_ttr``;
+- WARN ("advisory") when ``|LTR|`` (now or the predicted peak) reaches ``warn_ltr`` or
+  ``TTR <= warn_ttr``; a predicted peak above ``error_ltr`` without a predicted lift is a WARN:
+  the prediction holds the steering of now, which in a lane change is about to be reversed;
 - OK otherwise; STALE when the IMU is missing (set from outside, ``stale``).
 
-A higher level is taken at once.  A lower one only after the current level has been held for
+A higher level is taken once its condition has held for ``min_duration`` s of stamp time (50 ms:
+ten samples at 200 Hz, no single bad sample).  Below ``min_speed`` (3 m/s, walking pace to a
+crawl) a vehicle does not roll over dynamically: the prediction does not count and the LTR that
+warns is low-passed to ``static_bandwidth`` (0.2 Hz) instead, which a side slope or a shifted
+load passes and the vibration of a slow vehicle's accelerometer does not.  When the yaw-plane
+observer says that model and sensors disagree (``observer``), the
+prediction may raise WARN but not ERROR: an advisory "model disagrees with sensors" rather than
+an alarm from a model that does not fit this truck.  A lower one only after the current level
+has been held for
 ``hold_time`` s of stamp time *and* the numbers have left the current level's band by the
 hysteresis: ``|LTR|`` below its threshold minus ``hysteresis``, ``TTR`` above its threshold
 times ``1 + hysteresis``; so a signal dithering at a threshold does not make the level flicker.
@@ -37,7 +51,38 @@ import math
 from tank_slosh_ros.config import WarningSettings
 from tank_slosh_ros.estimator.types import Level
 
-__all__ = ['WarningState']
+__all__ = ['LoadTransferFilter', 'WarningState']
+
+
+class LoadTransferFilter:
+    """The LTR low-passed to ``warning.ltr_bandwidth`` (module docstring).
+
+    Args:
+        bandwidth: -3 dB frequency, Hz.
+    """
+
+    def __init__(self, bandwidth: float) -> None:
+        self.tau = 0.6436 / (2.0 * math.pi * float(bandwidth))
+        """Time constant of each of the two stages, s."""
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget: the next sample starts the filter at its value."""
+        self.value = math.nan
+        self._stage = math.nan
+        self._last = math.nan
+
+    def update(self, stamp: float, ltr: float) -> float:
+        """Take the LTR at ``stamp`` (s); the low-passed LTR.  A gap over 1 s restarts."""
+        dt = stamp - self._last
+        self._last = stamp
+        if math.isnan(self.value) or not (0.0 < dt < 1.0):
+            self._stage = self.value = ltr
+            return ltr
+        k = dt / (self.tau + dt)
+        self._stage += k * (ltr - self._stage)
+        self.value += k * (self._stage - self.value)
+        return self.value
 
 
 class WarningState:
@@ -56,6 +101,7 @@ class WarningState:
         self.level = Level.OK
         self.since = -math.inf
         self.reason = 'starting'
+        self._above = [math.inf, math.inf]
 
     def classify(self, ltr: float, ttr: float, margin: float = 0.0) -> Level:
         """Level for ``|LTR|`` (the larger of now and predicted) and TTR (s).
@@ -69,32 +115,81 @@ class WarningState:
             return Level.WARN
         return Level.OK
 
-    def update(self, stamp: float, *, ltr: float, peak_ltr: float, ttr: float
+    def _target(self, ltr: float, peak: float, ttr: float, speed: float, static: float,
+                disagrees: bool) -> Level:
+        s = self.s
+        if speed < s.min_speed:
+            return self.classify(abs(static), math.inf)
+        now = self.classify(abs(ltr), math.inf)
+        pred = Level.OK if math.isnan(peak) and math.isinf(ttr) else \
+            self.classify(0.0 if math.isnan(peak) else peak, ttr)
+        if pred == Level.ERROR and not ttr <= s.error_ttr * (1.0 + 0.0):
+            pred = Level.WARN   # a predicted peak alone is advisory: ERROR needs the lift near
+        if disagrees:
+            pred = min(pred, Level.WARN)
+        return max(now, pred)
+
+    def update(self, stamp: float, *, ltr: float, peak_ltr: float, ttr: float,
+               speed: float = math.inf, static_ltr: float = 0.0, disagrees: bool = False
                ) -> tuple[Level, bool]:
         """Take new numbers.
 
         Args:
             stamp: Now, s.
-            ltr: LTR now.
+            ltr: LTR now, low-passed (``LoadTransferFilter``).
             peak_ltr: Predicted peak ``|LTR|`` (NaN without prediction).
             ttr: Time to rollover, s (``inf`` if none).
+            speed: Forward speed, m/s (``inf``: unknown, no speed gate).
+            static_ltr: The LTR low-passed to ``static_bandwidth`` (below ``min_speed``).
+            disagrees: The observer's model disagrees with the sensors.
 
         Returns:
             ``(level, changed)``.
         """
-        risk = abs(ltr) if math.isnan(peak_ltr) else max(abs(ltr), peak_ltr)
-        target = self.classify(risk, ttr)
+        ltr_f = ltr
+        target = self._target(ltr_f, peak_ltr, ttr, speed, static_ltr, disagrees)
         old = self.level
+        # since when the target has been at least WARN, at least ERROR; the highest level that
+        # has held for min_duration may be raised
+        for i, lvl in enumerate((Level.WARN, Level.ERROR)):
+            if target < lvl:
+                self._above[i] = math.inf
+            elif math.isinf(self._above[i]):
+                self._above[i] = stamp
+        held = Level.OK
+        for i, lvl in enumerate((Level.WARN, Level.ERROR)):
+            if stamp - self._above[i] >= self.s.min_duration:
+                held = lvl
+        if target > old and old != Level.STALE:
+            target = max(old, held)
         if old == Level.STALE or target > old:
             new = target
         elif target < old and stamp - self.since >= self.s.hold_time:
-            new = min(old, self.classify(risk, ttr, self.s.hysteresis))
+            margin = self.s.hysteresis
+            new = min(old, self._target_with_margin(ltr_f, peak_ltr, ttr, speed, static_ltr,
+                                                    disagrees, margin))
         else:
             new = old
         if new != old:
             self.level, self.since = new, stamp
-        self.reason = self._reason(new, abs(ltr), peak_ltr, ttr)
+        self.reason = self._reason(new, abs(ltr_f), peak_ltr, ttr, speed, static_ltr,
+                                   disagrees)
         return new, new != old
+
+    def _target_with_margin(self, ltr: float, peak: float, ttr: float, speed: float,
+                            static: float, disagrees: bool, margin: float) -> Level:
+        """``_target`` with every band widened by ``margin`` (the hysteresis to clear)."""
+        s = self.s
+        if speed < s.min_speed:
+            return self.classify(abs(static), math.inf, margin)
+        now = self.classify(abs(ltr), math.inf, margin)
+        pred = Level.OK if math.isnan(peak) and math.isinf(ttr) else \
+            self.classify(0.0 if math.isnan(peak) else peak, ttr, margin)
+        if pred == Level.ERROR and not ttr <= s.error_ttr * (1.0 + margin):
+            pred = Level.WARN   # a predicted peak alone is advisory: ERROR needs the lift near
+        if disagrees:
+            pred = min(pred, Level.WARN)
+        return max(now, pred)
 
     def stale(self, stamp: float, reason: str) -> bool:
         """Go STALE (the IMU is missing); True if that is a change."""
@@ -104,17 +199,28 @@ class WarningState:
         self.level, self.since = Level.STALE, stamp
         return True
 
-    def _reason(self, level: Level, ltr: float, peak: float, ttr: float) -> str:
+    def _reason(self, level: Level, ltr: float, peak: float, ttr: float, speed: float,
+                static: float, disagrees: bool) -> str:
         s = self.s
         pred = '' if math.isnan(peak) else f', predicted peak {peak:.2f}'
         ttr_text = 'none' if math.isinf(ttr) else f'{ttr:.2f} s'
         numbers = f'LTR {ltr:.2f}{pred}, TTR {ttr_text}'
+        note = '; model disagrees with sensors: prediction advisory only' if disagrees else ''
+        if speed < s.min_speed:
+            slow = (f'static LTR {abs(static):.2f} at {speed:.1f} m/s (below {s.min_speed:g} '
+                    f'm/s: no dynamic rollover)')
+            if level == Level.ERROR:
+                return f'rollover imminent: {slow}'
+            if level == Level.WARN:
+                return f'rollover risk: {slow}'
+            return f'ok ({slow})'
         if level == Level.ERROR:
             why = (f'TTR <= {s.error_ttr:g} s' if ttr <= s.error_ttr * (1 + s.hysteresis)
                    else f'LTR >= {s.error_ltr:g}')
-            return f'rollover imminent: {why} ({numbers})'
+            return f'rollover imminent: {why} ({numbers}){note}'
         if level == Level.WARN:
             why = (f'TTR <= {s.warn_ttr:g} s' if ttr <= s.warn_ttr * (1 + s.hysteresis)
-                   else f'LTR >= {s.warn_ltr:g}')
-            return f'rollover risk: {why} ({numbers})'
-        return f'ok ({numbers})'
+                   else f'LTR >= {s.warn_ltr:g}' if ltr >= s.warn_ltr - s.hysteresis
+                   else f'predicted peak LTR >= {s.warn_ltr:g}')
+            return f'rollover risk: {why} ({numbers}){note}'
+        return f'ok ({numbers}){note}'

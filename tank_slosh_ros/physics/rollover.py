@@ -41,6 +41,7 @@ __all__ = [
     'Prediction',
     'StaticThreshold',
     'dynamic_rollover_threshold',
+    'equilibrium_path',
     'load_transfer_ratio',
     'prediction_step',
     'prediction_yaw_step',
@@ -94,6 +95,61 @@ def _equilibrium(model: RollPlaneModel, phi_u: float, guess: np.ndarray) -> np.n
     raise ArithmeticError(f'no static equilibrium found at axle roll {phi_u:.4f} rad')
 
 
+def _continuation(model: RollPlaneModel, step: float, max_roll: float
+                  ) -> list[tuple[float, np.ndarray]]:
+    """``(φ_u, (z_u, φ_s, a_y))`` along the equilibrium path from rest (rad, m, rad, m/s²).
+
+    Secant continuation in ``φ_u`` until ``a_y`` has fallen 0.02 g below its peak or ``φ_u``
+    passes ``max_roll``.
+    """
+    guess = np.array([0.0, 0.0, 0.0])
+    path: list[tuple[float, np.ndarray]] = [(0.0, guess)]
+    best = 0.0
+    phi = 0.0
+    while phi < max_roll:
+        phi += step
+        sol = _equilibrium(model, phi, guess)
+        guess = 2.0 * sol - path[-1][1]  # secant prediction
+        path.append((phi, sol))
+        if sol[2] > best:
+            best = sol[2]
+        elif sol[2] < best - 0.02 * model.g:
+            break
+    return path
+
+
+def equilibrium_path(vehicle: Vehicle, tank: Tank, *, step: float = 0.005,
+                     max_roll: float = 0.6, g: float = G0) -> dict[str, np.ndarray]:
+    """The roll plane's steady-turn equilibria from rest up to the static rollover threshold.
+
+    The same continuation as ``static_rollover_threshold`` (liquid quasi-static: the static
+    equilibrium of the dynamic slosh model too), cut at the peak of ``a_y``; each point is a
+    state the roll-plane model can rest in, which ``estimator.prediction`` starts from.
+
+    Args:
+        vehicle: The vehicle.
+        tank: The tank with its fills.
+        step: Continuation step in axle roll, rad.
+        max_roll: Give up beyond this axle roll, rad.
+        g: Gravity, m/s².
+
+    Returns:
+        Arrays along the path, ascending in ``phi_u``: ``phi_u`` (axle roll, rad), ``z_u``
+        (axle heave, m), ``phi_s`` (sprung roll, rad), ``a_y`` (steady lateral acceleration,
+        m/s²) and ``ltr`` (overall load transfer ratio of the tyre forces).
+    """
+    model = RollPlaneModel(vehicle, tank, liquid='quasi_static', g=g)
+    path = _continuation(model, step, max_roll)
+    k = int(np.argmax([s[2] for _, s in path]))
+    phis = np.array([p for p, _ in path[:k + 1]])
+    sols = np.array([s for _, s in path[:k + 1]])
+    zeros = np.zeros(3)
+    ltr = np.array([model.tyre_forces(np.array([s[0], p, s[1]]), zeros).ltr
+                    for p, s in zip(phis, sols, strict=True)])
+    return {'phi_u': phis, 'z_u': sols[:, 0], 'phi_s': sols[:, 1], 'a_y': sols[:, 2],
+            'ltr': ltr}
+
+
 def static_rollover_threshold(vehicle: Vehicle, tank: Tank, *,
                               liquid: LiquidMode = 'quasi_static', g: float = G0,
                               step: float = 0.002, max_roll: float = 0.6) -> StaticThreshold:
@@ -113,19 +169,7 @@ def static_rollover_threshold(vehicle: Vehicle, tank: Tank, *,
     """
     mode: LiquidMode = 'frozen' if liquid == 'frozen' else 'quasi_static'
     model = RollPlaneModel(vehicle, tank, liquid=mode, g=g)
-    guess = np.array([0.0, 0.0, 0.0])
-    path: list[tuple[float, np.ndarray]] = [(0.0, guess)]
-    best = 0.0
-    phi = 0.0
-    while phi < max_roll:
-        phi += step
-        sol = _equilibrium(model, phi, guess)
-        guess = 2.0 * sol - path[-1][1]  # secant prediction
-        path.append((phi, sol))
-        if sol[2] > best:
-            best = sol[2]
-        elif sol[2] < best - 0.02 * g:
-            break
+    path = _continuation(model, step, max_roll)
     k = int(np.argmax([s[2] for _, s in path]))
     lo = path[max(k - 1, 0)][0]
     hi = path[min(k + 1, len(path) - 1)][0]
