@@ -115,7 +115,7 @@ def test_kalman_step_matches_the_textbook_filter():
     cfg = config()
     model = CoupledModel(cfg.vehicle, cfg.tank)
     obs = YawObserver(model, cfg.settings.imu.position[0])
-    a, b, h, d, _ = obs.linear(15.0)
+    a, b, h, d, *_ = obs.linear(15.0)
     rng = np.random.default_rng(3)
     w = rng.normal(0.0, 0.1, obs.n)
     p = np.diag(rng.uniform(0.01, 0.1, obs.n))
@@ -123,7 +123,8 @@ def test_kalman_step_matches_the_textbook_filter():
     for _ in range(20):
         steer, z = 0.03, rng.normal(0.0, [0.05, 1.0])
         innov = np.zeros(4)
-        nis = ek.kalman_step(a, b, h, d, obs.q, obs.r, w, p, steer, z[0], z[1], 0.005, innov)
+        nis = ek.kalman_step(a, b, h, d, obs.q, obs.r, w, p, steer, z[0], z[1], 0.005, innov,
+                             math.inf)
         w_ref, p_ref, nis_ref = _kalman_reference(a, b, h, d, obs.q, obs.r, w_ref, p_ref,
                                                   steer, z, 0.005)
         np.testing.assert_allclose(w, w_ref, rtol=0.0, atol=1e-5 * np.max(np.abs(w_ref)))
@@ -148,7 +149,7 @@ def test_observer_lateral_acceleration_is_the_yaw_planes_own():
     for unit, x_cg in enumerate(yaw.unit_cg):
         obs = YawObserver(model, x_cg - (1e-9 if unit else 0.0))
         assert obs.on_trailer == bool(unit)
-        _, _, h, _, _ = obs.linear(u)
+        h = obs.linear(u)[2]
         total += yaw.unit_mass[unit] * float(h[1] @ x[4:])
     assert total / yaw.mass == pytest.approx(a_y, rel=1e-4)
 
@@ -235,3 +236,62 @@ def test_mounting_diagnosis_names_the_axis_and_a_rotation_that_fixes_it(axis, va
     rotation = [float(v) for v in text.split('imu.rotation [')[1].split(']')[0].split(',')]
     fixed = Mounting(rotation, (0.0, 0.0, 0.0)).rotate(f)
     np.testing.assert_allclose(fixed, (0.0, 0.0, 9.8), atol=1e-4)
+
+
+# -- a truck that differs from its configuration (slow: five simulated drives) ---------------
+LIFTING = ('j_turn', 'double_lane_change', 'paper_lane_change', 'sine_with_dwell', 'ramp_steer')
+"""The shipped lifting drives of the README's lead-time table."""
+
+
+@pytest.mark.slow
+def test_a_truck_that_differs_from_its_config_is_warned_in_time(tmp_path):
+    """Synthesised with tyres 25 % stiffer in cornering, the sprung C.G. 8 cm higher and a 5 %
+    denser liquid; validated with the shipped configuration: every lifting drive warned at
+    least 1.0 s before its first wheel lift, none missed, and a gentle lane change (10 m/s)
+    raises no ERROR."""
+    from tank_slosh_ros.bag.synth import write_synthetic_bag
+    from tank_slosh_ros.bag.validate import ValidateOptions, validate_bag
+
+    params = read_parameter_file(CONFIG)
+    params['axles.cornering_stiffness'] = [1.25 * c for c in
+                                           params['axles.cornering_stiffness']]
+    params['vehicle.sprung_cg_height'] += 0.08
+    params['tank.liquid_density'] *= 1.05
+    truck = config_from_parameters(params, 'differing truck')
+    for name in LIFTING:
+        bag = tmp_path / name
+        write_synthetic_bag(truck, name, bag)
+        report, _ = validate_bag(bag, config(), tmp_path / 'out', ValidateOptions(plots=False))
+        m = report['metrics']
+        assert m['lifts'] > 0 and m['missed'] == 0, name
+        assert m['lead_min'] >= 1.0, (name, m['lead_min'])
+    bag = tmp_path / 'gentle'
+    write_synthetic_bag(truck, 'paper_lane_change', bag, speed=10.0)
+    report, _ = validate_bag(bag, config(), tmp_path / 'out', ValidateOptions(plots=False))
+    assert report['metrics']['lifts'] == 0
+    assert report['model']['status'] in ('ok', 'warn')
+    assert not any(w['level'] == 'ERROR' for w in report['intervals']), report['intervals']
+
+
+def test_a_sideways_imu_is_diagnosed_with_its_fix(tmp_path, capsys):
+    """An IMU on its side (gravity on its +y) with ``imu.rotation`` left at zero: every sample
+    is refused, the one error line and the bag's ``summary.json`` name the axis and the
+    rotation that fixes it, and with that rotation the same bag replays."""
+    from tank_slosh_ros.cli import main
+
+    bag = tmp_path / 'side'
+    write_drive(bag, gravity_axis=1, duration=10.0, rate=100.0)
+    assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(tmp_path / 'a'),
+                 '--no-plots']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "gravity lies on the IMU's +y axis" in err[0]
+    assert 'imu.rotation [1.5708, 0.0000, 0.0]' in err[0]
+    import json
+    summary = json.loads((tmp_path / 'a' / 'side' / 'summary.json').read_text())
+    assert summary['status'] == 'failed' and 'imu.rotation [1.5708' in summary['error']
+    assert summary['health']['model']['status'] == 'error'
+    fixed = tmp_path / 'fixed.yaml'
+    fixed.write_text(CONFIG.read_text().replace('rotation: [0.0, 0.0, 0.0]',
+                                                'rotation: [1.5707963267948966, 0.0, 0.0]'))
+    assert main(['replay', str(bag), '--config', str(fixed), '--out', str(tmp_path / 'b'),
+                 '--no-plots']) == 0

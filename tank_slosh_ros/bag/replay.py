@@ -234,8 +234,8 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
     health = estimator.health()
     if not rows:
         why = health.get('imu', {}).get('message', '') or 'no reason given'
-        raise BagError(f'the estimator accepted none of the {counts["imu"]} IMU samples '
-                       f'({why})')
+        raise NoEstimates(f'the estimator accepted none of the {counts["imu"]} IMU samples '
+                          f'({why})', counts=counts, health=health)
     ns = np.array(stamps, dtype=np.int64)
     return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
                         table=_columns(ns, rows, fills), changes=changes, counts=counts,
@@ -305,6 +305,20 @@ def staged_output(out_dir: str | Path, name: str, *, overwrite: bool) -> Iterato
                 shutil.rmtree(tmp)
 
 
+class NoEstimates(BagError):
+    """The estimator accepted none of a bag's IMU samples (``health`` says why).
+
+    Args:
+        message: The one-line reason.
+        counts: Messages read per input.
+        health: ``Estimator.health()`` at the end of the bag.
+    """
+
+    def __init__(self, message: str, *, counts: dict, health: dict) -> None:
+        super().__init__(message)
+        self.counts, self.health = counts, health
+
+
 def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
                options: ReplayOptions | None = None, *, estimator: Any = None
                ) -> tuple[ReplayResult, Path]:
@@ -321,7 +335,10 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
         The outputs and the folder written.
 
     Raises:
-        BagError: Unreadable or unsuitable bag, or an output that cannot be written.
+        BagError: Unreadable or unsuitable bag, or an output that cannot be written.  A bag
+            whose IMU samples were all refused (``NoEstimates``) still gets
+            ``out_dir/<bag name>/summary.json`` with the estimator's diagnosis (status
+            ``failed``, ``error``, ``counts``, ``health``), and nothing else.
     """
     from tank_slosh_ros.bag import outputs
     from tank_slosh_ros.bag.typestore import load_typestore, shared_typestore
@@ -333,13 +350,26 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
     store = shared_typestore(options.typestore) if options.msg_dir is None \
         else load_typestore(options.typestore, msg_dir=options.msg_dir)
     name = bag_name(path)
+    refused: NoEstimates | None = None
     with staged_output(out_dir, name, overwrite=options.overwrite) as tmp:
-        with InputBag(path, typestore=store, inputs=options.inputs) as bag:
-            with outputs.ResultBag(tmp / f'{name}_result', bag, config) as result:
-                replay = run_estimator(config, bag, on_status=result.write_status, copy=result,
-                                       progress=options.progress, estimator=estimator)
-                result.write_outputs(replay)
-            replay.skipped = dict(result.skipped)
-        outputs.write_products(tmp, replay, config, table_format=options.table_format,
-                               plots=options.plots)
+        try:
+            with InputBag(path, typestore=store, inputs=options.inputs) as bag:
+                with outputs.ResultBag(tmp / f'{name}_result', bag, config) as result:
+                    replay = run_estimator(config, bag, on_status=result.write_status,
+                                           copy=result, progress=options.progress,
+                                           estimator=estimator)
+                    result.write_outputs(replay)
+                replay.skipped = dict(result.skipped)
+        except NoEstimates as exc:
+            refused = exc
+            shutil.rmtree(tmp / f'{name}_result', ignore_errors=True)
+            outputs.write_json(tmp / 'summary.json', {
+                'bag': name, 'source': str(path), 'config': config.path.name,
+                'status': 'failed', 'error': str(exc), 'counts': exc.counts,
+                'health': exc.health})
+        else:
+            outputs.write_products(tmp, replay, config, table_format=options.table_format,
+                                   plots=options.plots)
+    if refused is not None:
+        raise refused
     return replay, Path(out_dir) / name

@@ -313,8 +313,20 @@ def compute_metrics(replay: ReplayResult, truth: Truth, *, warn_ltr: float,
     return m, details
 
 
+_MODEL_STATE = {'steering_gain': '', 'steering_gain_learned_s': 's', 'response_gain': '',
+                'innovation_nis': '', 'innovation_outliers': '', 'disagrees': '',
+                'status': '', 'message': ''}
+"""The estimator's model figures at the end of the drive that the report shows, with units."""
+
+
+def _model_state(health: dict) -> dict:
+    """The observer's learned steering gain, innovations and agreement (``health()['model']``)."""
+    model = health.get('model', {})
+    return {k: model.get(k) for k in _MODEL_STATE}
+
+
 def _markdown(name: str, config: Config, metrics: dict, details: dict, conditions: Sequence[
-        Condition], plots: bool) -> str:
+        Condition], plots: bool, model: dict) -> str:
     def fmt(v: Any) -> str:
         if v is None:
             return '-'
@@ -323,6 +335,9 @@ def _markdown(name: str, config: Config, metrics: dict, details: dict, condition
     lines = [f'# Validation: {name}', '', f'Configuration `{config.path.name}`.', '',
              '| metric | value | unit |', '|---|---|---|']
     lines += [f'| {k} | {fmt(metrics.get(k))} | {u} |' for k, u in METRICS.items()]
+    lines += ['', '## The estimator\'s model at the end of the drive', '',
+              '| figure | value | unit |', '|---|---|---|']
+    lines += [f'| {k} | {fmt(model.get(k))} | {u} |' for k, u in _MODEL_STATE.items()]
     lines += ['', '## Wheel lifts (truth)', '']
     if details['lifts']:
         lines += ['| t [s] | wheel | warned | lead [s] | ERROR lead [s] |', '|---|---|---|---|---|']
@@ -383,10 +398,12 @@ def validate_bag(path: str | Path, config: Config, out_dir: str | Path,
         report = {'bag': name, 'source': str(path), 'config': config.path.name,
                   'tolerance': options.tolerance, 'warn_ltr': warn_ltr, 'metrics': metrics,
                   'lifts': details['lifts'], 'warnings': details['warnings'],
-                  'intervals': details['intervals'], 'failed_conditions': failed}
+                  'intervals': details['intervals'], 'failed_conditions': failed,
+                  'model': _model_state(replay.health)}
         write_json(tmp / 'report.json', report)
         (tmp / 'report.md').write_text(
-            _markdown(name, config, metrics, details, conditions, options.plots),
+            _markdown(name, config, metrics, details, conditions, options.plots,
+                      report['model']),
             encoding='utf-8')
         if options.plots:
             from tank_slosh_ros.bag.plotting import plot_replay

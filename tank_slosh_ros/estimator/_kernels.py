@@ -44,9 +44,26 @@ from tank_slosh_ros.physics._kernels import (
     slosh_wrench,
 )
 
-__all__ = ['at_origin', 'attitude_step', 'centroids', 'derivatives', 'gravity_angles',
-           'imu_step', 'kalman_step', 'load_transfer', 'predict', 'rest_states', 'rk4_step',
-           'roll_pitch', 'rotate', 'sample', 'wrench']
+__all__ = [
+    'at_origin',
+    'attitude_step',
+    'centroids',
+    'derivatives',
+    'gain_update',
+    'gravity_angles',
+    'imu_step',
+    'kalman_step',
+    'load_transfer',
+    'observer_step',
+    'predict',
+    'rest_states',
+    'rk4_step',
+    'roll_pitch',
+    'rotate',
+    'sample',
+    'wrench',
+    'zoh_step',
+]
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 _jit_leaf = numba.njit(cache=True, fastmath=False, nogil=True, _nrt=False)
@@ -408,30 +425,35 @@ IN_SIZE = 16
 ``(x, y, z, w)``, 1 to use it, stamp (s), time since the last accepted sample (s; 0 on the
 first), 1 on the first sample of a time line, speed (m/s) and its rate (m/s²; 0 unknown)."""
 CP_ROT, CP_POS, CP_AXIS, CP_TAU_ATT, CP_TAU_WD, CP_TAU_G, CP_TIMEOUT, CP_G_BAD, CP_G_GOOD, \
-    CP_G_MIN, CP_G_MAX, CP_H_MAX, CP_ZERO, CP_GATE = \
-    0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24
-CP_SIZE = 25
+    CP_G_MIN, CP_G_MAX, CP_H_MAX, CP_ZERO, CP_GATE, CP_TAU_LTR, CP_TAU_STATIC = \
+    0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26
+CP_SIZE = 27
 """``cp``: ``R`` row-major (9), IMU position (3, m), roll-axis point ``(x_G, h_r)`` (m), time
 constants of attitude, ``ω̇`` and gravity filters (s), IMU timeout (s), gravity angles bad /
 good again (rad), specific-force magnitude range (m/s²), longest liquid sub-step (s), x of the
 IMU's unit's point without lateral velocity (m, base_link; y = z = 0 there), the attitude
-filter's yaw acceleration gate (rad/s²; 0: none)."""
-ST_GRAV, ST_GRAV_T, ST_GRAV_OK, ST_F, ST_W, ST_WD, ST_ROLL, ST_PITCH, ST_RD = \
-    0, 3, 4, 5, 8, 11, 14, 15, 16
-ST_SIZE = 18
+filter's yaw acceleration gate (rad/s²; 0: none), the time constants of each stage of the
+warning's LTR (and lateral acceleration) low-pass and of the static LTR's (s)."""
+ST_GRAV, ST_GRAV_T, ST_GRAV_OK, ST_F, ST_W, ST_WD, ST_ROLL, ST_PITCH, ST_RD, ST_LP = \
+    0, 3, 4, 5, 8, 11, 14, 15, 16, 18
+ST_SIZE = 24
 """``st``: low-passed specific force (3) and its stamp (NaN: none), 1 while it points up; the
 last accepted sample's specific force at the origin (3), rate (3), ``ω̇`` (3); roll, pitch;
-the yaw acceleration ``ṙ`` smoothed by two more stages of ``YAW_ACCEL_TAU`` (2)."""
+the yaw acceleration ``ṙ`` smoothed by two more stages of ``YAW_ACCEL_TAU`` (2); the two
+stages of the low-passed LTR, lateral acceleration and static LTR (6)."""
 
 YAW_ACCEL_TAU = 0.1
 """s, each of the two stages that smooth ``ṙ`` for the attitude gate and the steering gain's
 steadiness test: with white gyro noise of density ``S`` (rad²/s) the smoothed ``ṙ`` has the
 standard deviation ``√(S/(8τ³))`` — 0.002 rad/s² for 0.002 rad/s of noise at 200 Hz, against
 ~0.1 rad/s² from ``CP_TAU_WD``'s single stage alone."""
-AUX_ROLL, AUX_LATERAL, AUX_G_NORM, AUX_G_ANGLE, AUX_IMU_LATERAL, AUX_THETA = 0, 1, 2, 3, 4, 5
+AUX_ROLL, AUX_LATERAL, AUX_G_NORM, AUX_G_ANGLE, AUX_IMU_LATERAL, AUX_LTR_LP, AUX_LATERAL_LP, \
+    AUX_LTR_STATIC, AUX_THETA = 0, 1, 2, 3, 4, 5, 6, 7, 8
 """``aux``: roll (rad), lateral acceleration (m/s²), the filtered specific force's magnitude
 (m/s²) and angle from +z (rad), the lateral specific force at the IMU levelled by the roll
-(m/s², the observer's measurement), then each compartment's free-surface angle ``θ`` (rad)."""
+(m/s², the observer's measurement), the LTR and the lateral acceleration low-passed to the
+warning's bandwidth, the static LTR, then each compartment's free-surface angle ``θ``
+(rad)."""
 ACCEPTED, BAD_ORIENTATION, GRAVITY_RECOVERED = 1, 2, 4
 """``imu_step``'s flags."""
 
@@ -455,6 +477,8 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
     5. ``aux``: roll, the lateral acceleration on the roll axis at ``x_G`` (``f + ω̇ × r + ω ×
        (ω × r)`` at ``r = (x_G, 0, h_r)``, turned level by the roll), the gravity check's
        numbers and the free-surface angles.
+    6. The LTR and that lateral acceleration low-passed (``CP_TAU_LTR``, two stages) and the
+       static LTR (``CP_TAU_STATIC``) into ``aux``.
 
     Returns:
         ``ACCEPTED`` (0: refused by the gravity check), ``| BAD_ORIENTATION``,
@@ -558,6 +582,25 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
     aux[AUX_IMU_LATERAL] = math.cos(roll) * fby - math.sin(roll) * fbz
     for c in range(states.shape[0]):
         aux[AUX_THETA + c] = states[c, 0]
+    # 6. the LTR and the lateral acceleration low-passed, two first-order stages each
+    #    (``warning`` module docstring), restarted at a first sample
+    ltr = out[6]
+    if first:
+        for i in (0, 1, 4, 5):
+            st[ST_LP + i] = ltr
+        st[ST_LP + 2] = st[ST_LP + 3] = aux[AUX_LATERAL]
+    else:
+        k = dt / (cp[CP_TAU_LTR] + dt)
+        ks = dt / (cp[CP_TAU_STATIC] + dt)
+        st[ST_LP] += k * (ltr - st[ST_LP])
+        st[ST_LP + 1] += k * (st[ST_LP] - st[ST_LP + 1])
+        st[ST_LP + 2] += k * (aux[AUX_LATERAL] - st[ST_LP + 2])
+        st[ST_LP + 3] += k * (st[ST_LP + 2] - st[ST_LP + 3])
+        st[ST_LP + 4] += ks * (ltr - st[ST_LP + 4])
+        st[ST_LP + 5] += ks * (st[ST_LP + 4] - st[ST_LP + 5])
+    aux[AUX_LTR_LP] = st[ST_LP + 1]
+    aux[AUX_LATERAL_LP] = st[ST_LP + 3]
+    aux[AUX_LTR_STATIC] = st[ST_LP + 5]
     return flags
 
 
@@ -581,14 +624,62 @@ fastest mode above 2 m/s (3.4 1/s), where the ``h³`` Taylor series of ``e^{A h}
 
 
 @_jit
-def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov):
+def _transition(a, b, h, phi, gam):
+    """``Φ = I + A h + A²h²/2 + A³h³/6``, ``Γ = (I h + A h²/2 + A²h³/6) B`` into ``phi, gam``.
+
+    The zero-order-hold discretisation of ``ẇ = A w + B δ`` over ``h`` (s) by the
+    exponential's Taylor series (Franklin, Powell & Workman, *Digital Control of Dynamic
+    Systems*, 3rd ed., 1998, sec. 4.3.3), exact to ``(|A| h)⁴/24``.
+    """
+    n = a.shape[0]
+    a2 = np.empty((n, n))
+    a3 = np.empty((n, n))
+    _matmul(a, a, a2)
+    _matmul(a2, a, a3)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            eye = 1.0 if i == j else 0.0
+            phi[i, j] = eye + a[i, j] * h + a2[i, j] * h * h / 2.0 + a3[i, j] * h * h * h / 6.0
+            acc += (eye * h + a[i, j] * h * h / 2.0 + a2[i, j] * h * h * h / 6.0) * b[j]
+        gam[i] = acc
+
+
+@_jit
+def zoh_step(a, b, w, steer, dt):
+    """``w ← Φ w + Γ δ`` in place over ``dt`` (s, sub-steps of at most ``_KF_MAX_STEP``).
+
+    The open-loop linear yaw plane (``_transition``) that the steering gain is learned against.
+    """
+    n = w.shape[0]
+    if not dt > 0.0:
+        return
+    n_sub = max(1, math.ceil(dt / _KF_MAX_STEP - 1e-9))
+    phi = np.empty((n, n))
+    gam = np.empty(n)
+    _transition(a, b, dt / n_sub, phi, gam)
+    new = np.empty(n)
+    for _ in range(n_sub):
+        for i in range(n):
+            acc = gam[i] * steer
+            for j in range(n):
+                acc += phi[i, j] * w[j]
+            new[i] = acc
+        w[:] = new
+
+
+@_jit
+def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov, gate):
     """One Kalman filter step of the yaw-plane observer (``observer`` module docstring).
 
-    Prediction over ``dt`` (sub-steps of at most ``_KF_MAX_STEP``) with
-    ``Φ = I + A h + A²h²/2 + A³h³/6``, ``Γ = (I h + A h²/2 + A²h³/6) B``, ``Q_d = diag(q) h``;
+    Prediction over ``dt`` (sub-steps of at most ``_KF_MAX_STEP``) with ``Φ, Γ`` of
+    ``_transition`` and ``Q_d = diag(q) h``;
     then the update with ``z = (z_r, z_a)``, ``H``, ``D δ`` and ``R = diag(r)`` in Joseph form
     ``P = (I - K H) P (I - K H)ᵀ + K R Kᵀ`` (Bucy & Joseph 1968; Simon, *Optimal State
-    Estimation*, 2006, eq. 5.19), stable to round-off.
+    Estimation*, 2006, eq. 5.19), stable to round-off; skipped for a sample whose normalised
+    innovation squared exceeds ``gate`` (validation gating: Bar-Shalom, Li & Kirubarajan,
+    *Estimation with Applications to Tracking and Navigation*, 2001, sec. 5.4.2), so that one
+    glitch does not move the state.
 
     Args:
         a: ``A`` (n x n, 1/s) of the yaw plane.
@@ -604,30 +695,20 @@ def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov):
         z_a: Measured lateral acceleration, m/s².
         dt: Step, s (0: update only).
         innov: ``(ν_r, ν_a, S_rr, S_aa)`` out.
+        gate: Largest normalised innovation squared that updates.
 
     Returns:
-        The normalised innovation squared ``νᵀ S⁻¹ ν``.
+        The normalised innovation squared ``νᵀ S⁻¹ ν`` (the update was skipped if above
+        ``gate``).
     """
     n = w.shape[0]
     phi = np.empty((n, n))
     gam = np.empty(n)
     tmp = np.empty((n, n))
-    a2 = np.empty((n, n))
-    _matmul(a, a, a2)
     n_sub = max(1, math.ceil(dt / _KF_MAX_STEP - 1e-9)) if dt > 0.0 else 0
     hs = dt / n_sub if n_sub else 0.0
     if n_sub:
-        a3 = np.empty((n, n))
-        _matmul(a2, a, a3)
-        for i in range(n):
-            acc = 0.0
-            for j in range(n):
-                eye = 1.0 if i == j else 0.0
-                phi[i, j] = eye + a[i, j] * hs + a2[i, j] * hs * hs / 2.0 \
-                    + a3[i, j] * hs * hs * hs / 6.0
-                acc += (eye * hs + a[i, j] * hs * hs / 2.0
-                        + a2[i, j] * hs * hs * hs / 6.0) * b[j]
-            gam[i] = acc
+        _transition(a, b, hs, phi, gam)
     new = np.empty(n)
     for _ in range(n_sub):
         for i in range(n):
@@ -669,6 +750,9 @@ def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov):
     if not det > 0.0:
         return 0.0
     i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+    nis = nu0 * (i00 * nu0 + i01 * nu1) + nu1 * (i01 * nu0 + i11 * nu1)
+    if not nis <= gate:
+        return nis
     gk = np.empty((n, 2))
     for i in range(n):
         gk[i, 0] = ph[i, 0] * i00 + ph[i, 1] * i01
@@ -692,7 +776,83 @@ def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov):
             m = 0.5 * (p[i, j] + p[j, i])
             p[i, j] = m
             p[j, i] = m
-    return nu0 * (i00 * nu0 + i01 * nu1) + nu1 * (i01 * nu0 + i11 * nu1)
+    return nis
+
+
+@_jit_leaf
+def gain_update(row, dt, modelled, measured, cfg):
+    """One least-squares sample of a steering gain (``observer.SteeringGain``).
+
+    ``row = [Σ λ r_m r_0, Σ λ r_0², s learned, gain, memory s]``; forgetting
+    ``λ = exp(-dt w/memory)`` with the turning weight ``w = min(1, (r_0/r_ref)²)``, the gain
+    ``Σ λ r_m r_0 / Σ λ r_0²`` clipped to ``cfg[4:6]`` (``observer._LEARNING``).
+    """
+    turning = min(1.0, (modelled / cfg[3]) ** 2)
+    lam = math.exp(-dt * turning / row[4])
+    row[0] = lam * row[0] + dt * measured * modelled
+    row[1] = lam * row[1] + dt * modelled * modelled
+    row[2] += dt * turning
+    row[3] = min(cfg[5], max(cfg[4], row[0] / row[1]))
+
+
+def observer_state_size(n):
+    """Length of ``observer_step``'s ``state`` for ``n`` yaw-plane states."""
+    return 2 * n + n * n + 4 + 5 + 5 + 2
+
+
+@_jit
+def observer_views(state, n):
+    """``(w, P, w_open, innov, gain, response, stats)``: views of ``observer_step``'s ``state``.
+
+    ``w`` (n), ``P`` (n x n), ``w_open`` (n), ``innov`` (4: ``ν_r, ν_a, S_rr, S_aa``), the two
+    gain rows (5 each, ``gain_update``), ``stats`` (2: low-passed NIS, outliers).
+    """
+    o = n + n * n
+    return (state[:n], state[n:o].reshape((n, n)), state[o:o + n], state[o + n:o + n + 4],
+            state[o + n + 4:o + n + 9], state[o + n + 9:o + n + 14],
+            state[o + n + 14:o + n + 16])
+
+
+@_jit
+def observer_step(model, state, cfg, steer, speed, z_r, z_a, yaw_accel, dt):
+    """One sample of ``observer.YawObserver`` (its module docstring), in place.
+
+    ``model = [A (n x n), B (n), H (2 x n), D (2)]`` flat; ``state`` as ``observer_views``;
+    ``cfg = [min speed, max lateral, max yaw accel, reference rate, gain low, gain high,
+    NIS τ, NIS clip, innovation gate, q (n), r (2), rate index]``.
+
+    1. ``w_open``, the linear yaw plane at gain 1 on the measured steering, stepped over ``dt``
+       (``zoh_step``); its yaw rate ``r_0`` and that rate's derivative.
+    2. Where the sample teaches (``dt > 0``, speed over ``cfg[0]``, ``|u z_r| <= cfg[1]``, the
+       measured ``yaw_accel`` and the model's ``ṙ_0`` within ``cfg[2]``): ``gain_update`` of the
+       learned gain and of the response gain.
+    3. ``kalman_step`` with the steering times the learned gain, gated at ``cfg[8]``.
+    4. ``stats = [NIS low-passed over cfg[6] s (each sample clipped at cfg[7]), outliers]``.
+    """
+    n = cfg.shape[0] - 12
+    a = model[:n * n].reshape((n, n))
+    b = model[n * n:n * n + n]
+    h = model[n * n + n:n * n + 3 * n].reshape((2, n))
+    d = model[n * n + 3 * n:n * n + 3 * n + 2]
+    q = cfg[9:9 + n]
+    r = cfg[9 + n:11 + n]
+    ri = int(cfg[11 + n])
+    w, p, w_open, innov, gain, response, stats = observer_views(state, n)
+    zoh_step(a, b, w_open, steer, dt)
+    acc = b[ri] * steer
+    for j in range(n):
+        acc += a[ri, j] * w_open[j]
+    modelled = w_open[ri]
+    if (dt > 0.0 and speed >= cfg[0] and abs(speed * z_r) <= cfg[1]
+            and abs(yaw_accel) <= cfg[2] and abs(acc) <= cfg[2]):
+        gain_update(gain, dt, modelled, z_r, cfg)
+        gain_update(response, dt, modelled, z_r, cfg)
+    nis = kalman_step(a, b, h, d, q, r, w, p, gain[3] * steer, z_r, z_a, dt, innov, cfg[8])
+    if not nis <= cfg[8]:
+        stats[1] += 1.0
+    if dt > 0.0:
+        k = dt / (cfg[6] + dt)
+        stats[0] += k * (min(nis, cfg[7]) - stats[0])
 
 
 @_jit

@@ -47,7 +47,7 @@ from tank_slosh_ros.estimator.ltr import LoadTransfer
 from tank_slosh_ros.estimator.observer import MIN_SPEED, YawObserver
 from tank_slosh_ros.estimator.prediction import Predictor
 from tank_slosh_ros.estimator.types import EstimatorOutput, ImuSample, Level
-from tank_slosh_ros.estimator.warning import LoadTransferFilter, WarningState
+from tank_slosh_ros.estimator.warning import WarningState, stage_time_constant
 from tank_slosh_ros.physics.sections import G0
 
 __all__ = ['Estimator']
@@ -119,9 +119,6 @@ class Estimator:
         self.predictor = Predictor(vehicle, config.tank, horizon=est.horizon,
                                    rate=est.prediction_rate)
         self.warning = WarningState(settings.warning)
-        self.ltr_filter = LoadTransferFilter(settings.warning.ltr_bandwidth)
-        self.lateral_filter = LoadTransferFilter(settings.warning.ltr_bandwidth)
-        self.static_filter = LoadTransferFilter(settings.warning.static_bandwidth)
         self._imu_x = float(settings.imu.position[0])
         self.observer = YawObserver(self.predictor.model, self._imu_x)
         jump = est.imu_timeout
@@ -160,6 +157,8 @@ class Estimator:
         cp[_kernels.CP_G_MIN], cp[_kernels.CP_G_MAX] = _GRAVITY_MAGNITUDE
         cp[_kernels.CP_ZERO] = _zero_slip_x(vehicle, self.observer.on_trailer)
         cp[_kernels.CP_GATE] = YAW_ACCEL_GATE
+        cp[_kernels.CP_TAU_LTR] = stage_time_constant(settings.warning.ltr_bandwidth)
+        cp[_kernels.CP_TAU_STATIC] = stage_time_constant(settings.warning.static_bandwidth)
         self._use_liquid()
         self.reset()
 
@@ -184,13 +183,9 @@ class Estimator:
         self._peak = math.nan
         self._ttr = math.inf
         self._pred_stamp = math.nan
-        self._prev_peak, self._prev_lift = math.nan, -math.inf
         self._was_imu_only = True
         self.predictor.reset()
         self.observer.reset()
-        self.ltr_filter.reset()
-        self.lateral_filter.reset()
-        self.static_filter.reset()
         self.warning.reset()
         # steering and speed keep their values: their stamps decide whether they are fresh on
         # the new time line, and their holders follow a time line of their own
@@ -340,20 +335,16 @@ class Estimator:
                                  yaw_rate=float(st[_kernels.ST_W + 2]),
                                  lateral=aux[_kernels.AUX_IMU_LATERAL],
                                  yaw_accel=float(st[_kernels.ST_RD + 1]))
-        else:
+        elif not self.observer.idle:
             self.observer.reset()
-        ltr_smooth = self.ltr_filter.update(stamp, ltr)
-        lateral = self.lateral_filter.update(stamp, aux[_kernels.AUX_LATERAL])
+        ltr_smooth = aux[_kernels.AUX_LTR_LP]
+        lateral = aux[_kernels.AUX_LATERAL_LP]
         peak, ttr = self._prediction(stamp, fresh, speed, accel, ltr_smooth, roll,
                                      float(st[_kernels.ST_W]), lateral)
-        # A level from the prediction needs two predictions in a row that show it (one
-        # prediction from a state that a single bad sample disturbed must not raise it).
-        w_peak = peak if math.isnan(self._prev_peak) else min(peak, self._prev_peak)
-        w_ttr = max(ttr, self._prev_lift - stamp)
         level, changed = self.warning.update(
-            stamp, ltr=ltr_smooth, peak_ltr=w_peak, ttr=w_ttr,
+            stamp, ltr=ltr_smooth, peak_ltr=peak, ttr=ttr,
             speed=speed if speed_ok else math.inf,
-            static_ltr=self.static_filter.update(stamp, ltr),
+            static_ltr=aux[_kernels.AUX_LTR_STATIC],
             disagrees=fresh and self.observer.disagrees)
         reason = self.warning.reason
         if not fresh:
@@ -379,13 +370,12 @@ class Estimator:
         if not fresh:
             self._was_imu_only = True
             self._peak, self._ttr, self._pred_stamp = math.nan, math.inf, math.nan
-            self._prev_peak, self._prev_lift = math.nan, -math.inf
             return math.nan, math.inf
         if self._was_imu_only:
             self.predictor.reset()
             self._was_imu_only = False
         if self.predictor.due(stamp):
-            steer = self.steering.value * self.observer.gain.value
+            steer = self.steering.value * self.observer.steering_gain
             try:
                 peak, ttr = self.predictor.predict(
                     stamp, steer=steer, speed=speed, accel=accel, ltr=ltr, roll=roll,
@@ -397,8 +387,6 @@ class Estimator:
                 self._model_error = f'prediction failed at {stamp:.3f} s: {exc}'
                 peak, ttr = math.nan, math.inf
             self._predictions += 1
-            if not math.isnan(self._pred_stamp):
-                self._prev_peak, self._prev_lift = self._peak, self._pred_stamp + self._ttr
             self._peak, self._ttr, self._pred_stamp = peak, ttr, stamp
             return peak, ttr
         if math.isnan(self._pred_stamp):
@@ -492,14 +480,16 @@ class Estimator:
                         'imu_only': not fresh, 'level': int(self.warning.level),
                         'reason': self.warning.reason,
                         'steering_gain': ob.gain.value, 'steering_gain_learned_s': ob.gain.learned,
+                        'response_gain': ob.response.value, 'innovation_outliers': ob.outliers,
                         'innovation_nis': ob.nis,
                         'innovation_yaw_rate': float(ob.innovation[0]),
                         'innovation_lateral': float(ob.innovation[1]),
                         'disagrees': ob.disagrees}
         if ob.disagrees and model[0] == 'ok':
             out['model']['status'] = 'warn'
-            out['model']['message'] = (f'model disagrees with sensors (innovation NIS '
-                                       f'{ob.nis:.1f}): prediction advisory only; '
-                                       + model[1])
+            out['model']['message'] = (
+                f'model disagrees with sensors (innovation NIS {ob.nis:.1f}, steering response '
+                f'{ob.response.value:.2f} against the learned gain {ob.gain.value:.2f}): '
+                f'prediction advisory only; ' + model[1])
         return out
 

@@ -13,12 +13,13 @@ is cut to a tenth):
   the prediction holds the steering of now, which in a lane change is about to be reversed;
 - OK otherwise; STALE when the IMU is missing (set from outside, ``stale``).
 
-A higher level is taken once its condition has held for ``min_duration`` s of stamp time (50 ms:
-ten samples at 200 Hz, no single bad sample).  Below ``min_speed`` (3 m/s, walking pace to a
-crawl) a vehicle does not roll over dynamically: the prediction does not count and the LTR that
-warns is low-passed to ``static_bandwidth`` (0.2 Hz) instead, which a side slope or a shifted
-load passes and the vibration of a slow vehicle's accelerometer does not.  When the yaw-plane
-observer says that model and sensors disagree (``observer``), the
+A higher level is taken once its condition on the LTR now has held for ``min_duration`` s of
+stamp time (50 ms: ten samples at 200 Hz, no single bad sample), or at once from a prediction
+(which holds until the next one and starts from filtered states).  Below ``min_speed`` (3 m/s,
+walking pace to a crawl) a vehicle does not roll over dynamically: the prediction does not count
+and the LTR that warns is low-passed to ``static_bandwidth`` (0.2 Hz) instead, which a side
+slope or a shifted load passes and the vibration of a slow vehicle's accelerometer does not.
+When the yaw-plane observer says that model and sensors disagree (``observer``), the
 prediction may raise WARN but not ERROR: an advisory "model disagrees with sensors" rather than
 an alarm from a model that does not fit this truck.  A lower one only after the current level
 has been held for
@@ -51,38 +52,15 @@ import math
 from tank_slosh_ros.config import WarningSettings
 from tank_slosh_ros.estimator.types import Level
 
-__all__ = ['LoadTransferFilter', 'WarningState']
+__all__ = ['WarningState', 'stage_time_constant']
 
 
-class LoadTransferFilter:
-    """The LTR low-passed to ``warning.ltr_bandwidth`` (module docstring).
+def stage_time_constant(bandwidth: float) -> float:
+    """Time constant (s) of each of two equal first-order stages, -3 dB at ``bandwidth`` (Hz).
 
-    Args:
-        bandwidth: -3 dB frequency, Hz.
+    ``|H|² = 1/(1 + (ωτ)²)² = 1/2`` at ``ωτ = √(√2 - 1) = 0.6436``.
     """
-
-    def __init__(self, bandwidth: float) -> None:
-        self.tau = 0.6436 / (2.0 * math.pi * float(bandwidth))
-        """Time constant of each of the two stages, s."""
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget: the next sample starts the filter at its value."""
-        self.value = math.nan
-        self._stage = math.nan
-        self._last = math.nan
-
-    def update(self, stamp: float, ltr: float) -> float:
-        """Take the LTR at ``stamp`` (s); the low-passed LTR.  A gap over 1 s restarts."""
-        dt = stamp - self._last
-        self._last = stamp
-        if math.isnan(self.value) or not (0.0 < dt < 1.0):
-            self._stage = self.value = ltr
-            return ltr
-        k = dt / (self.tau + dt)
-        self._stage += k * (ltr - self._stage)
-        self.value += k * (self._stage - self.value)
-        return self.value
+    return 0.6436 / (2.0 * math.pi * float(bandwidth))
 
 
 class WarningState:
@@ -115,19 +93,20 @@ class WarningState:
             return Level.WARN
         return Level.OK
 
-    def _target(self, ltr: float, peak: float, ttr: float, speed: float, static: float,
-                disagrees: bool) -> Level:
+    def _levels(self, ltr: float, peak: float, ttr: float, speed: float, static: float,
+                disagrees: bool, margin: float = 0.0) -> tuple[Level, Level]:
+        """``(from the LTR now, from the prediction)``; ``margin`` widens the bands."""
         s = self.s
         if speed < s.min_speed:
-            return self.classify(abs(static), math.inf)
-        now = self.classify(abs(ltr), math.inf)
+            return self.classify(abs(static), math.inf, margin), Level.OK
+        now = self.classify(abs(ltr), math.inf, margin)
         pred = Level.OK if math.isnan(peak) and math.isinf(ttr) else \
-            self.classify(0.0 if math.isnan(peak) else peak, ttr)
-        if pred == Level.ERROR and not ttr <= s.error_ttr * (1.0 + 0.0):
+            self.classify(0.0 if math.isnan(peak) else peak, ttr, margin)
+        if pred == Level.ERROR and not ttr <= s.error_ttr * (1.0 + margin):
             pred = Level.WARN   # a predicted peak alone is advisory: ERROR needs the lift near
         if disagrees:
             pred = min(pred, Level.WARN)
-        return max(now, pred)
+        return now, pred
 
     def update(self, stamp: float, *, ltr: float, peak_ltr: float, ttr: float,
                speed: float = math.inf, static_ltr: float = 0.0, disagrees: bool = False
@@ -136,7 +115,7 @@ class WarningState:
 
         Args:
             stamp: Now, s.
-            ltr: LTR now, low-passed (``LoadTransferFilter``).
+            ltr: LTR now, low-passed (module docstring).
             peak_ltr: Predicted peak ``|LTR|`` (NaN without prediction).
             ttr: Time to rollover, s (``inf`` if none).
             speed: Forward speed, m/s (``inf``: unknown, no speed gate).
@@ -146,13 +125,12 @@ class WarningState:
         Returns:
             ``(level, changed)``.
         """
-        ltr_f = ltr
-        target = self._target(ltr_f, peak_ltr, ttr, speed, static_ltr, disagrees)
-        old = self.level
-        # since when the target has been at least WARN, at least ERROR; the highest level that
-        # has held for min_duration may be raised
+        now, pred = self._levels(ltr, peak_ltr, ttr, speed, static_ltr, disagrees)
+        # Since when the LTR now has been at least WARN, at least ERROR: it raises the highest
+        # level held for min_duration.  A prediction's level holds until the next prediction
+        # (0.1 s) anyway, and comes from filtered states: it raises at once.
         for i, lvl in enumerate((Level.WARN, Level.ERROR)):
-            if target < lvl:
+            if now < lvl:
                 self._above[i] = math.inf
             elif math.isinf(self._above[i]):
                 self._above[i] = stamp
@@ -160,36 +138,21 @@ class WarningState:
         for i, lvl in enumerate((Level.WARN, Level.ERROR)):
             if stamp - self._above[i] >= self.s.min_duration:
                 held = lvl
-        if target > old and old != Level.STALE:
-            target = max(old, held)
-        if old == Level.STALE or target > old:
+        target = max(now, pred)
+        old = self.level
+        if old == Level.STALE:
             new = target
+        elif max(held, pred) > old:
+            new = max(held, pred)
         elif target < old and stamp - self.since >= self.s.hold_time:
-            margin = self.s.hysteresis
-            new = min(old, self._target_with_margin(ltr_f, peak_ltr, ttr, speed, static_ltr,
-                                                    disagrees, margin))
+            new = min(old, max(self._levels(ltr, peak_ltr, ttr, speed, static_ltr, disagrees,
+                                            self.s.hysteresis)))
         else:
             new = old
         if new != old:
             self.level, self.since = new, stamp
-        self.reason = self._reason(new, abs(ltr_f), peak_ltr, ttr, speed, static_ltr,
-                                   disagrees)
+        self.reason = self._reason(new, abs(ltr), peak_ltr, ttr, speed, static_ltr, disagrees)
         return new, new != old
-
-    def _target_with_margin(self, ltr: float, peak: float, ttr: float, speed: float,
-                            static: float, disagrees: bool, margin: float) -> Level:
-        """``_target`` with every band widened by ``margin`` (the hysteresis to clear)."""
-        s = self.s
-        if speed < s.min_speed:
-            return self.classify(abs(static), math.inf, margin)
-        now = self.classify(abs(ltr), math.inf, margin)
-        pred = Level.OK if math.isnan(peak) and math.isinf(ttr) else \
-            self.classify(0.0 if math.isnan(peak) else peak, ttr, margin)
-        if pred == Level.ERROR and not ttr <= s.error_ttr * (1.0 + margin):
-            pred = Level.WARN   # a predicted peak alone is advisory: ERROR needs the lift near
-        if disagrees:
-            pred = min(pred, Level.WARN)
-        return max(now, pred)
 
     def stale(self, stamp: float, reason: str) -> bool:
         """Go STALE (the IMU is missing); True if that is a change."""

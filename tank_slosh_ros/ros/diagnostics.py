@@ -34,7 +34,7 @@ __all__ = [
     'rollover_status',
 ]
 
-_STATUS_LEVEL = {'ok': Level.OK, 'missing': Level.WARN, 'stale': Level.STALE,
+_STATUS_LEVEL = {'ok': Level.OK, 'warn': Level.WARN, 'missing': Level.WARN, 'stale': Level.STALE,
                  'error': Level.ERROR}
 """Level of an estimator health status (``health()[name]['status']``)."""
 
