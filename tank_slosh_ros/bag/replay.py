@@ -234,7 +234,7 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
     health = estimator.health()
     if not rows:
         why = health.get('imu', {}).get('message', '') or 'no reason given'
-        raise NoEstimates(f'the estimator accepted none of the {counts["imu"]} IMU samples '
+        raise NoEstimatesError(f'the estimator accepted none of the {counts["imu"]} IMU samples '
                           f'({why})', counts=counts, health=health)
     ns = np.array(stamps, dtype=np.int64)
     return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
@@ -305,7 +305,7 @@ def staged_output(out_dir: str | Path, name: str, *, overwrite: bool) -> Iterato
                 shutil.rmtree(tmp)
 
 
-class NoEstimates(BagError):
+class NoEstimatesError(BagError):
     """The estimator accepted none of a bag's IMU samples (``health`` says why).
 
     Args:
@@ -336,7 +336,7 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
 
     Raises:
         BagError: Unreadable or unsuitable bag, or an output that cannot be written.  A bag
-            whose IMU samples were all refused (``NoEstimates``) still gets
+            whose IMU samples were all refused (``NoEstimatesError``) still gets
             ``out_dir/<bag name>/summary.json`` with the estimator's diagnosis (status
             ``failed``, ``error``, ``counts``, ``health``), and nothing else.
     """
@@ -350,7 +350,7 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
     store = shared_typestore(options.typestore) if options.msg_dir is None \
         else load_typestore(options.typestore, msg_dir=options.msg_dir)
     name = bag_name(path)
-    refused: NoEstimates | None = None
+    refused: NoEstimatesError | None = None
     with staged_output(out_dir, name, overwrite=options.overwrite) as tmp:
         try:
             with InputBag(path, typestore=store, inputs=options.inputs) as bag:
@@ -360,7 +360,7 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
                                            estimator=estimator)
                     result.write_outputs(replay)
                 replay.skipped = dict(result.skipped)
-        except NoEstimates as exc:
+        except NoEstimatesError as exc:
             refused = exc
             shutil.rmtree(tmp / f'{name}_result', ignore_errors=True)
             outputs.write_json(tmp / 'summary.json', {
