@@ -645,6 +645,32 @@ def _transition(a, b, h, phi, gam):
         gam[i] = acc
 
 
+@_jit_leaf
+def _sandwich(x, p, tmp):
+    """``P ← X P Xᵀ`` in place (``tmp``: scratch of ``P``'s shape)."""
+    n = p.shape[0]
+    _matmul(x, p, tmp)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += tmp[i, k] * x[j, k]
+            p[i, j] = acc
+
+
+@_jit_leaf
+def _propagate(phi, gam, w, steer, new):
+    """``w ← Φ w + Γ δ`` in place (``new``: scratch of ``w``'s length)."""
+    n = w.shape[0]
+    for i in range(n):
+        acc = gam[i] * steer
+        for j in range(n):
+            acc += phi[i, j] * w[j]
+        new[i] = acc
+    for i in range(n):
+        w[i] = new[i]
+
+
 @_jit
 def zoh_step(a, b, w, steer, dt):
     """``w ← Φ w + Γ δ`` in place over ``dt`` (s, sub-steps of at most ``_KF_MAX_STEP``).
@@ -660,12 +686,7 @@ def zoh_step(a, b, w, steer, dt):
     _transition(a, b, dt / n_sub, phi, gam)
     new = np.empty(n)
     for _ in range(n_sub):
-        for i in range(n):
-            acc = gam[i] * steer
-            for j in range(n):
-                acc += phi[i, j] * w[j]
-            new[i] = acc
-        w[:] = new
+        _propagate(phi, gam, w, steer, new)
 
 
 @_jit
@@ -711,19 +732,9 @@ def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov, gate):
         _transition(a, b, hs, phi, gam)
     new = np.empty(n)
     for _ in range(n_sub):
+        _propagate(phi, gam, w, steer, new)
+        _sandwich(phi, p, tmp)
         for i in range(n):
-            acc = gam[i] * steer
-            for j in range(n):
-                acc += phi[i, j] * w[j]
-            new[i] = acc
-        w[:] = new
-        _matmul(phi, p, tmp)
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for k in range(n):
-                    acc += tmp[i, k] * phi[j, k]
-                p[i, j] = acc
             p[i, i] += q[i] * hs
     # update
     ph = np.empty((n, 2))      # P Hᵀ
@@ -762,14 +773,10 @@ def kalman_step(a, b, h, d, q, r, w, p, steer, z_r, z_a, dt, innov, gate):
     for i in range(n):
         for j in range(n):
             ikh[i, j] = (1.0 if i == j else 0.0) - gk[i, 0] * h[0, j] - gk[i, 1] * h[1, j]
-    _matmul(ikh, p, tmp)
+    _sandwich(ikh, p, tmp)
     for i in range(n):
         for j in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += tmp[i, k] * ikh[j, k]
-            acc += gk[i, 0] * r[0] * gk[j, 0] + gk[i, 1] * r[1] * gk[j, 1]
-            p[i, j] = acc
+            p[i, j] += gk[i, 0] * r[0] * gk[j, 0] + gk[i, 1] * r[1] * gk[j, 1]
     # symmetric to round-off
     for i in range(n):
         for j in range(i + 1, n):
