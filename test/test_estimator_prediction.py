@@ -102,3 +102,31 @@ def test_prediction_rejects_a_short_slosh_state(semitrailer):
     with pytest.raises(ValueError, match='slosh must be'):
         p.predict(1.0, steer=0.0, speed=18.0, accel=0.0, ltr=0.0, roll=0.0, roll_rate=0.0,
                   slosh=[(0.0, 0.0, 0.0, 0.0)])
+
+
+def test_prediction_is_offset_free(semitrailer):
+    """A truck that transfers 0.12 more load than the model in the same steady turn (its
+    estimated LTR is the model's plus 0.12): with that offset the prediction stays at the
+    truck's LTR (within the 0.02 of the equilibrium test) instead of falling to the model's,
+    and the model's lift counts ``offset - OFFSET_DEADBAND`` early."""
+    from tank_slosh_ros.estimator.observer import YawObserver
+    from tank_slosh_ros.estimator.prediction import OFFSET_DEADBAND
+
+    p = Predictor(semitrailer.vehicle, semitrailer.tank, horizon=3.0, rate=10.0)
+    eq = equilibrium_path(semitrailer.vehicle, semitrailer.tank, step=0.001)
+    k = len(eq['a_y']) // 2
+    a_y, ltr_model = float(eq['a_y'][k]), float(eq['ltr'][k])
+    assert p.steady_ltr(a_y) == pytest.approx(ltr_model, abs=1e-9)
+    assert p.steady_ltr(-a_y) == pytest.approx(-ltr_model, abs=1e-9)
+    a, b, *_ = YawObserver(p.model, -7.85).linear(18.0)
+    steer = (a_y / 18.0) / float(-np.linalg.solve(a, b)[1])
+    w = -np.linalg.solve(a, b) * steer
+    angle = math.atan2(a_y, 9.80665) + float(eq['phi_s'][k])
+    slosh = [(angle, 0.0, 0.0, 0.0)] * len(semitrailer.tank.compartments)
+    offset = 0.12
+    peak, ttr = p.predict(1.0, steer=steer, speed=18.0, accel=0.0, ltr=ltr_model + offset,
+                          roll=0.0, roll_rate=0.0, slosh=slosh, yaw_state=w, lateral=a_y,
+                          offset=offset)
+    assert math.isinf(ttr)
+    assert peak == pytest.approx(ltr_model + offset, abs=0.02)
+    assert peak >= ltr_model + offset - OFFSET_DEADBAND - 0.02

@@ -71,6 +71,10 @@ _GRAVITY_GOOD = math.radians(45.0)
 _GRAVITY_MAGNITUDE = (0.3 * G0, 3.0 * G0)
 """Filtered specific force magnitude outside this: gravity removed or wrong units."""
 
+_OFFSET_TAU = 2.0
+"""Low-pass time constant of the LTR offset between the estimate and the model's steady turn,
+s: the liquid's slosh period (2 s), so that a slosh in mid-swing does not pass for an offset."""
+
 _REJECTED_IN_A_ROW = 10
 """Consecutive rejected IMU samples that make the IMU's health 'error'."""
 
@@ -183,6 +187,7 @@ class Estimator:
         self._peak = math.nan
         self._ttr = math.inf
         self._pred_stamp = math.nan
+        self._offset, self._offset_stamp = 0.0, math.nan
         self._was_imu_only = True
         self.predictor.reset()
         self.observer.reset()
@@ -374,13 +379,21 @@ class Estimator:
         if self._was_imu_only:
             self.predictor.reset()
             self._was_imu_only = False
+        # the truck's steady LTR less the model's (prediction module docstring), low-passed
+        dt = stamp - self._offset_stamp
+        self._offset_stamp = stamp
+        if 0.0 < dt <= self._timeout:
+            raw = ltr - self.predictor.steady_ltr(lateral)
+            self._offset += dt / (_OFFSET_TAU + dt) * (raw - self._offset)
+        else:
+            self._offset = 0.0
         if self.predictor.due(stamp):
             steer = self.steering.value * self.observer.steering_gain
             try:
                 peak, ttr = self.predictor.predict(
                     stamp, steer=steer, speed=speed, accel=accel, ltr=ltr, roll=roll,
                     roll_rate=roll_rate, slosh=self.liquid.states, yaw_state=self.observer.w,
-                    lateral=lateral)
+                    lateral=lateral, offset=self._offset)
                 self._model_error = ''
             except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
                 self._prediction_errors += 1
@@ -481,7 +494,7 @@ class Estimator:
                         'reason': self.warning.reason,
                         'steering_gain': ob.gain.value, 'steering_gain_learned_s': ob.gain.learned,
                         'response_gain': ob.response.value, 'innovation_outliers': ob.outliers,
-                        'innovation_nis': ob.nis,
+                        'innovation_nis': ob.nis, 'ltr_offset': self._offset,
                         'innovation_yaw_rate': float(ob.innovation[0]),
                         'innovation_lateral': float(ob.innovation[1]),
                         'disagrees': ob.disagrees}

@@ -28,6 +28,17 @@ road-wheel angle and the longitudinal acceleration held, from:
 It gives the peak ``|LTR|`` over the horizon and the time until every inner wheel is off
 (``|LTR| = 1``), ``inf`` if that does not happen.
 
+Offset-free prediction: a truck whose load transfer in a steady turn differs from the model's
+(stiffer or softer in roll, another C.G. height) would otherwise see the prediction drift from
+the estimated LTR to the model's own steady value.  The difference ``d = LTR - LTR_model(a_y)``
+between the estimate and the model's steady-turn LTR at the measured lateral acceleration
+(``steady_ltr``, from the same equilibrium table), low-passed by the estimator, is treated as a
+constant output disturbance (Muske & Badgwell, *J. Process Control* 12(5), 2002; Pannocchia &
+Rawlings, *AIChE J.* 49(2), 2003): the model starts from ``LTR - d``, its predicted LTR is
+shifted back by ``d`` towards the side of the turn, and its wheels are counted off when the
+shifted LTR reaches 1 (never later than the model's own lift).  ``|d|`` is held within
+``OFFSET_LIMIT`` and reduced by ``OFFSET_DEADBAND``.
+
 Cost: what does not change between predictions (the model's arrays, where each slosh angle
 sits in the state, the constants of the axle roll, the equilibrium table; the RK4 steps are
 cached per speed bin by ``CoupledModel.fastest_rate`` and ``fastest_yaw_rate``) is kept, and
@@ -57,6 +68,17 @@ __all__ = ['Predictor']
 _EQUILIBRIUM_STEP = 0.001
 """Axle-roll step of the equilibrium table, rad (``_equilibria``)."""
 
+OFFSET_LIMIT = 0.15
+"""Largest ``|offset|`` (LTR units) that ``Predictor.predict`` applies: a truck whose steady
+load transfer is further from the model's than this is a configuration to fix (``calibrate``),
+not one to correct in flight."""
+
+OFFSET_DEADBAND = 0.02
+"""``|offset|`` (LTR units) that ``Predictor.predict`` ignores, and takes off a larger one: on
+drives of the model itself the estimate's steady LTR sits 0.005-0.02 below the model's (its
+moment balance against the roll plane's), which is no reason to move the prediction (it cost
+the ramp steer 0.1 s of lead)."""
+
 _MIN_SPEED = 1.0
 """Below this speed (m/s) nothing is predicted: a vehicle this slow does not roll over."""
 
@@ -81,6 +103,7 @@ def _equilibria(vehicle: Vehicle, tank: Tank) -> dict[str, np.ndarray]:
     path = rollover.equilibrium_path(vehicle, tank, step=_EQUILIBRIUM_STEP)
     return {'a_y': np.ascontiguousarray(path['a_y']),
             'susp': np.ascontiguousarray(path['phi_s'] - path['phi_u']),
+            'ltr': np.ascontiguousarray(path['ltr']),
             'z_u': np.ascontiguousarray(path['z_u'])}
 
 
@@ -147,8 +170,8 @@ class Predictor:
 
     def predict(self, stamp: float, *, steer: float, speed: float, accel: float, ltr: float,
                 roll: float, roll_rate: float, slosh: Sequence[Sequence[float]] | np.ndarray,
-                yaw_state: np.ndarray | None = None, lateral: float = 0.0
-                ) -> tuple[float, float]:
+                yaw_state: np.ndarray | None = None, lateral: float = 0.0,
+                offset: float = 0.0) -> tuple[float, float]:
         """Run the coupled model ahead from the estimated state.
 
         Args:
@@ -165,6 +188,8 @@ class Predictor:
             yaw_state: The yaw plane's ``(v, r)`` or ``(v_1, r_1, γ, r_2)`` (m/s, rad/s, rad),
                 from ``observer.YawObserver``; ``None``: driving straight.
             lateral: Measured lateral acceleration, m/s² (the suspension's start state).
+            offset: The truck's steady LTR less the model's (``steady_ltr``), signed as the
+                LTR, low-passed by the caller: added to the predicted LTR (module docstring).
 
         Returns:
             ``(peak |LTR|, TTR s)``; ``(nan, inf)`` below 1 m/s.
@@ -184,10 +209,22 @@ class Predictor:
                              f'compartments, got shape {states.shape}')
         w = np.zeros(self.model.n_yaw - 4) if yaw_state is None else yaw_state
         eq = self._equilibrium
+        # the offset towards the side of the load transfer: > 0, the truck transfers more than
+        # the model, so its wheels lift when the model's LTR reaches 1 - towards
+        d = math.copysign(max(0.0, min(OFFSET_LIMIT, abs(float(offset))) - OFFSET_DEADBAND),
+                          float(offset))
+        towards = d if ltr >= 0.0 else -d
         ttr, peak = _kernels.predict(
             *self._arrays, w, self._lat, self._lon, states, float(steer), float(accel),
-            float(speed), self._ltr_gain, float(ltr), float(roll), float(roll_rate),
-            self._axle_share, self.horizon, self._step(float(speed)),
-            rollover.prediction_yaw_step(self.model, float(speed)), rollover.LIFT_MARGIN,
-            float(lateral), eq['a_y'], eq['susp'], eq['z_u'])
-        return float(peak), float(ttr)
+            float(speed), self._ltr_gain, float(ltr) - d,
+            float(roll), float(roll_rate), self._axle_share, self.horizon,
+            self._step(float(speed)), rollover.prediction_yaw_step(self.model, float(speed)),
+            max(rollover.LIFT_MARGIN, towards), float(lateral), eq['a_y'], eq['susp'],
+            eq['z_u'])
+        peak = 1.0 if peak >= 1.0 else min(1.0, max(abs(float(ltr)), float(peak) + towards))
+        return peak, float(ttr)
+
+    def steady_ltr(self, lateral: float) -> float:
+        """The model's LTR in a steady turn at ``lateral`` (m/s², signed), from the table."""
+        eq = self._equilibrium
+        return math.copysign(float(np.interp(abs(lateral), eq['a_y'], eq['ltr'])), lateral)
