@@ -260,10 +260,10 @@ MONITOR_PARAMETERS: tuple[Param, ...] = (
     Param('estimator.prediction_rate', _D, 10.0, 'Forward predictions per second of stamp '
           'time', 'Hz', 0.0, 100.0, open_low=True),
     Param('estimator.input_timeout', _D, 0.5, 'Steering and speed older than this (relative to '
-          'the IMU stamp) are missing: IMU-only estimate without prediction', 's', 0.0, 10.0,
-          open_low=True),
+          'the IMU stamp) are missing: IMU-only estimate without prediction', 's', 0.01, 10.0),
     Param('estimator.imu_timeout', _D, 0.5, 'No IMU sample for this long: STALE; a stamp gap '
-          'longer than this resets the dynamic state', 's', 0.0, 10.0, open_low=True),
+          'longer than this resets the dynamic state (at least a sample period of a 100 Hz '
+          'IMU)', 's', 0.01, 10.0),
     Param('estimator.attitude_time_constant', _D, 1.0, 'Time constant of the complementary '
           'roll/pitch filter used when the IMU gives no orientation', 's', 0.0, 60.0,
           open_low=True),
@@ -295,11 +295,9 @@ MONITOR_PARAMETERS: tuple[Param, ...] = (
           'condition has held this long (stamp time)', 's', 0.0, 2.0),
     # -- node -----------------------------------------------------------------------------------
     Param('node.status_rate', _D, 10.0, 'Rate of rollover/status besides every level change',
-          'Hz', 0.0, 1000.0, open_low=True),
-    Param('node.diagnostics_rate', _D, 1.0, 'Rate of /diagnostics', 'Hz', 0.0, 100.0,
-          open_low=True),
-    Param('node.marker_rate', _D, 10.0, 'Rate of slosh/markers', 'Hz', 0.0, 100.0,
-          open_low=True),
+          'Hz', 0.1, 1000.0),
+    Param('node.diagnostics_rate', _D, 1.0, 'Rate of /diagnostics', 'Hz', 0.1, 100.0),
+    Param('node.marker_rate', _D, 10.0, 'Rate of slosh/markers', 'Hz', 0.1, 100.0),
 )
 """Sensor mounting, estimator, warning and node parameters (all optional, with defaults)."""
 

@@ -114,6 +114,15 @@ def test_monitor_settings_defaults_and_values(tmp_path):
     ('    warning:\n      warn_ttr: 0.5\n', 'warning.warn_ttr .* must be above warning.error_ttr'),
     ('    warning:\n      hysteresis: 0.6\n', r'warning.hysteresis = 0.6 is out of range'),
     ('    node:\n      rate: 1.0\n', 'unknown parameter node.rate'),
+    # issue 12 item 6: rates and timeouts the node cannot honour (a 1e-10 Hz timer overflowed
+    # rclpy's nanosecond period; a 1e-300 s timeout left the node STALE for good)
+    ('    node:\n      status_rate: 1.0e-10\n', r'node.status_rate = 1e-10 is out of range'),
+    ('    node:\n      diagnostics_rate: 0.01\n', r'node.diagnostics_rate = 0.01 is out'),
+    ('    node:\n      marker_rate: 1.0e-10\n', r'node.marker_rate = 1e-10 is out of range'),
+    ('    estimator:\n      imu_timeout: 1.0e-300\n', r'estimator.imu_timeout = 1e-300 is out'),
+    ('    estimator:\n      input_timeout: 0.001\n', r'estimator.input_timeout = 0.001 is out'),
+    ('    warning:\n      ltr_bandwidth: 0.0\n', r'warning.ltr_bandwidth = 0.0 is out of range'),
+    ('    warning:\n      static_bandwidth: 0.0\n', r'warning.static_bandwidth = 0.0 is out'),
 ])
 def test_bad_monitor_settings_name_the_key(tmp_path, extra, match):
     with pytest.raises(ConfigError, match=match):
