@@ -379,15 +379,15 @@ class Estimator:
         if self._was_imu_only:
             self.predictor.reset()
             self._was_imu_only = False
-        # the truck's steady LTR less the model's (prediction module docstring), low-passed
-        dt = stamp - self._offset_stamp
-        self._offset_stamp = stamp
-        if 0.0 < dt <= self._timeout:
-            raw = ltr - self.predictor.steady_ltr(lateral)
-            self._offset += dt / (_OFFSET_TAU + dt) * (raw - self._offset)
-        else:
-            self._offset = 0.0
         if self.predictor.due(stamp):
+            # the truck's steady LTR less the model's (prediction module docstring), low-passed
+            # at the prediction rate (from LTR and lateral acceleration already low-passed to
+            # the load transfer's bandwidth)
+            dt = stamp - self._offset_stamp
+            self._offset_stamp = stamp
+            raw = ltr - self.predictor.steady_ltr(lateral)
+            self._offset = self._offset + dt / (_OFFSET_TAU + dt) * (raw - self._offset) \
+                if 0.0 < dt <= 2.0 * self.predictor.period + self._timeout else 0.0
             steer = self.steering.value * self.observer.steering_gain
             try:
                 peak, ttr = self.predictor.predict(
