@@ -446,3 +446,60 @@ def test_rigid_truck_predicts_too():
     assert 0.0 < out.predicted_peak_ltr <= 1.0
     assert est.health()['model']['status'] == 'ok'
     assert est.health()['model']['predictions'] == 12
+
+
+# -- issue 12: one bad sample must not disable the monitor -----------------------------------
+def _drive(est, stamps, *, f=(0.0, 1.5, G0), w=(0.0, 0.0, 0.1)):
+    outs = []
+    for t in stamps:
+        est.update_steering(t, 0.01)
+        est.update_speed(t, 15.0)
+        outs.append(est.update_imu(sample(t, f, w)))
+    return outs
+
+
+@pytest.mark.parametrize('bad', [
+    {'w': (1.0e3, 0.0, 0.0)},            # item 1: a huge roll rate
+    {'w': (0.0, 0.0, 100.0)},            # item 1: a huge yaw rate
+    {'f': (0.0, 0.0, 1.0e4)},            # item 2: a huge specific force
+    {'f': (0.0, 0.0, 0.0)},              # item 3: an all-zero dropout
+    {'f': (0.0, 0.0, -0.0)},             # item 3: z = -0.0
+])
+def test_issue12_one_implausible_sample_is_refused_and_changes_nothing(semitrailer, bad):
+    """Items 1-3: the sample is refused before any state sees it, so the outputs after it are
+    those of the same drive without it, bit for bit."""
+    stamps = [1.0 + k * 0.01 for k in range(200)]
+    ref, est = Estimator(semitrailer), Estimator(semitrailer)
+    a = _drive(ref, stamps)
+    b = _drive(est, stamps[:100])
+    t = stamps[99] + 0.005
+    est.update_steering(t, 0.01)
+    est.update_speed(t, 15.0)
+    assert est.update_imu(sample(t, bad.get('f', (0.0, 1.5, G0)),
+                                 bad.get('w', (0.0, 0.0, 0.1)))) is None
+    assert est.health()['imu']['rejected'] == {'implausible': 1}
+    b += _drive(est, stamps[100:])
+    for oa, ob in zip(a, b, strict=True):
+        assert (ob.ltr, ob.force, ob.level, ob.ttr) == (oa.ltr, oa.force, oa.level, oa.ttr)
+    assert all(math.isfinite(o.ltr) for o in b)
+    assert est.health()['imu']['status'] == 'ok'
+
+
+@pytest.mark.parametrize('angle', [math.pi / 2, math.pi])
+def test_issue12_a_quaternion_that_contradicts_the_accelerometer_is_not_used(semitrailer,
+                                                                            angle):
+    """Item 4: three samples whose orientation says 90° or 180° of roll while the accelerometer
+    says upright: the orientation is refused (``bad_orientation``), the roll stays that of the
+    filter, no level is raised."""
+    est = Estimator(semitrailer)
+    outs = []
+    for k in range(300):
+        t = 1.0 + k * 0.01
+        est.update_steering(t, 0.0)
+        est.update_speed(t, 15.0)
+        q = roll_quaternion(angle) if 100 <= k < 103 else roll_quaternion(0.0)
+        outs.append(est.update_imu(sample(t, (0.0, 0.0, G0), q=q, cov=WITH_ORIENTATION)))
+    assert est.health()['imu']['events'].get('bad_orientation') == 3
+    assert max(abs(o.roll) for o in outs) < 1e-6
+    assert max(abs(o.ltr) for o in outs) < 0.01
+    assert all(o.level == Level.OK for o in outs)

@@ -54,13 +54,16 @@ __all__ = [
     'imu_step',
     'kalman_step',
     'load_transfer',
+    'observer_state_size',
     'observer_step',
+    'observer_views',
     'predict',
     'rest_states',
     'rk4_step',
     'roll_pitch',
     'rotate',
     'sample',
+    'world_up',
     'wrench',
     'zoh_step',
 ]
@@ -356,11 +359,18 @@ def roll_pitch(r, x, y, z, w):
     ``R_wb = R_wi Rᵀ``), then ``φ = atan2(R_wb[2,1], R_wb[2,2])``, ``θ = -asin(R_wb[2,0])``
     (Fossen 2011 eq. 2.32).
     """
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    b20, b21, b22 = rotate(r, r20, r21, r22)
+    b20, b21, b22 = world_up(r, x, y, z, w)
     return math.atan2(b21, b22), -math.asin(max(-1.0, min(1.0, b20)))
+
+
+@_jit_leaf
+def world_up(r, x, y, z, w):
+    """The world's up in base_link axes from the IMU's unit quaternion ``(x, y, z, w)``.
+
+    Third row of ``R_wi`` (Fossen 2011 eq. 2.63) turned into base_link by ``R`` (``rotate``):
+    the direction a level accelerometer at rest would read (REP 145).
+    """
+    return rotate(r, 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 @_jit_leaf
@@ -425,15 +435,16 @@ IN_SIZE = 16
 ``(x, y, z, w)``, 1 to use it, stamp (s), time since the last accepted sample (s; 0 on the
 first), 1 on the first sample of a time line, speed (m/s) and its rate (m/s²; 0 unknown)."""
 CP_ROT, CP_POS, CP_AXIS, CP_TAU_ATT, CP_TAU_WD, CP_TAU_G, CP_TIMEOUT, CP_G_BAD, CP_G_GOOD, \
-    CP_G_MIN, CP_G_MAX, CP_H_MAX, CP_ZERO, CP_GATE, CP_TAU_LTR, CP_TAU_STATIC = \
-    0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26
-CP_SIZE = 27
+    CP_G_MIN, CP_G_MAX, CP_H_MAX, CP_ZERO, CP_GATE, CP_TAU_LTR, CP_TAU_STATIC, CP_Q_AGREE = \
+    0, 9, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27
+CP_SIZE = 28
 """``cp``: ``R`` row-major (9), IMU position (3, m), roll-axis point ``(x_G, h_r)`` (m), time
 constants of attitude, ``ω̇`` and gravity filters (s), IMU timeout (s), gravity angles bad /
 good again (rad), specific-force magnitude range (m/s²), longest liquid sub-step (s), x of the
 IMU's unit's point without lateral velocity (m, base_link; y = z = 0 there), the attitude
 filter's yaw acceleration gate (rad/s²; 0: none), the time constants of each stage of the
-warning's LTR (and lateral acceleration) low-pass and of the static LTR's (s)."""
+warning's LTR (and lateral acceleration) low-pass and of the static LTR's (s), the cosine of
+the largest angle between an orientation's up and the low-passed specific force."""
 ST_GRAV, ST_GRAV_T, ST_GRAV_OK, ST_F, ST_W, ST_WD, ST_ROLL, ST_PITCH, ST_RD, ST_LP = \
     0, 3, 4, 5, 8, 11, 14, 15, 16, 18
 ST_SIZE = 24
@@ -516,8 +527,14 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
         qx, qy, qz, qw = inp[IN_QUAT], inp[IN_QUAT + 1], inp[IN_QUAT + 2], inp[IN_QUAT + 3]
         n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         if math.isfinite(n) and 0.5 < n < 1.5:
-            roll, pitch = roll_pitch(r, qx / n, qy / n, qz / n, qw / n)
-            have_q = True
+            # the orientation must agree with the low-passed specific force (gravity plus at
+            # most a turn's ~25°): a quaternion 90° off the accelerometer is a glitch
+            ux, uy, uz = world_up(r, qx / n, qy / n, qz / n, qw / n)
+            if ux * gx + uy * gy + uz * gz >= cp[CP_Q_AGREE] * norm:
+                roll, pitch = math.atan2(uy, uz), -math.asin(max(-1.0, min(1.0, ux)))
+                have_q = True
+            else:
+                flags |= BAD_ORIENTATION
         else:
             flags |= BAD_ORIENTATION
     # 3. angular acceleration, specific force at the origin

@@ -21,7 +21,9 @@ Per accepted IMU sample (``update_imu``):
 
 Bad input never raises.  A rejected sample returns ``None`` and is counted by reason in
 ``health()['imu']['rejected']``: ``bad_stamp`` (not finite or <= 0), ``wrong_frame``,
-``malformed`` (wrong lengths), ``non_finite`` (rate or acceleration), ``duplicate`` (same stamp),
+``malformed`` (wrong lengths), ``non_finite`` (rate or acceleration), ``implausible`` (a rate
+over ``_RATE_LIMIT`` or a specific force outside ``_FORCE_RANGE``, checked before any state is
+touched), ``duplicate`` (same stamp),
 ``backwards`` (older stamp), ``gravity`` (the filtered specific force is not along +z of
 base_link: not REP 145, or ``imu.rotation`` wrong; health 'error' until it is).  Counted but
 handled: ``no_orientation`` (covariance[0] = -1: the filter is used), ``bad_orientation``
@@ -74,6 +76,22 @@ _GRAVITY_MAGNITUDE = (0.3 * G0, 3.0 * G0)
 _OFFSET_TAU = 2.0
 """Low-pass time constant of the LTR offset between the estimate and the model's steady turn,
 s: the liquid's slosh period (2 s), so that a slosh in mid-swing does not pass for an offset."""
+
+_RATE_LIMIT = 5.0
+"""Largest plausible body rate on any axis, rad/s: a truck rolls over at 0.5-1 rad/s and cannot
+yaw faster than ``μ g / u`` (~1 rad/s at walking pace); automotive gyros read to 5-35 rad/s,
+so a larger reading is a glitch (issue 12 item 1: 1e3 rad/s once made every output NaN)."""
+
+_FORCE_RANGE = (0.3 * G0, 5.0 * G0)
+"""Plausible magnitude of the specific force, m/s²: a vehicle on the road is never in free fall
+(an all-zero sample is a driver dropout: issue 12 item 3), and its sprung body sees at most a
+few g in a pothole; larger is a glitch (item 2: 1e4 m/s² once poisoned the gravity check)."""
+
+_ORIENTATION_AGREE = math.radians(45.0)
+"""An orientation whose up is further than this from the low-passed specific force is not used
+(counted ``bad_orientation``; the filter goes on): a turn at the friction limit tilts the
+specific force by ~40°, a glitch by anything (issue 12 item 4: 90° and 180° quaternions for 3
+samples gave LTR -1 and 3-4 s of ERROR)."""
 
 _REJECTED_IN_A_ROW = 10
 """Consecutive rejected IMU samples that make the IMU's health 'error'."""
@@ -161,6 +179,7 @@ class Estimator:
         cp[_kernels.CP_G_MIN], cp[_kernels.CP_G_MAX] = _GRAVITY_MAGNITUDE
         cp[_kernels.CP_ZERO] = _zero_slip_x(vehicle, self.observer.on_trailer)
         cp[_kernels.CP_GATE] = YAW_ACCEL_GATE
+        cp[_kernels.CP_Q_AGREE] = math.cos(_ORIENTATION_AGREE)
         cp[_kernels.CP_TAU_LTR] = stage_time_constant(settings.warning.ltr_bandwidth)
         cp[_kernels.CP_TAU_STATIC] = stage_time_constant(settings.warning.static_bandwidth)
         self._use_liquid()
@@ -281,6 +300,16 @@ class Estimator:
             self._reject('non_finite', 'IMU sample with non-finite angular_velocity or '
                                        'linear_acceleration')
             return None
+        # Plausibility before state: nothing the sensor can show on a truck's body, and a
+        # dropout's zeros, are refused before any filter sees them.
+        rate = max(abs(gx), abs(gy), abs(gz))
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        if rate > _RATE_LIMIT or not (_FORCE_RANGE[0] <= norm <= _FORCE_RANGE[1]):
+            self._reject('implausible', f'IMU sample implausible for a vehicle body: rate '
+                                        f'{rate:.3g} rad/s (limit {_RATE_LIMIT:g}), specific '
+                                        f'force {norm:.3g} m/s² (range {_FORCE_RANGE[0]:g}-'
+                                        f'{_FORCE_RANGE[1]:g})')
+            return None
         dt = stamp - self._stamp     # NaN before the first sample
         when = 'next' if 0.0 < dt <= self._timeout else self._check_time(stamp)
         if when in ('duplicate', 'backwards'):
@@ -330,6 +359,13 @@ class Estimator:
         self._accepted += 1
         self._rejected_in_a_row = 0
         vals = self._out.tolist()
+        if not math.isfinite(sum(vals)):
+            # a guard at the output: a state that went non-finite restarts from the next sample
+            self._event('non_finite_state')
+            self._reject('non_finite_state', f'estimator state not finite at {stamp:.6f} s: '
+                                             f'restarted')
+            self.reset()
+            return None
         ng = self._n_groups
         ltr = vals[6]
         roll = aux[_kernels.AUX_ROLL]
