@@ -67,7 +67,7 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
                 duration: float = 45.0, rate: float = 200.0, seed: int = 1,
                 profile=issue_track, storage: str = 'mcap', frame_id: str = 'imu_link',
                 accel_noise: float = 0.05, gyro_noise: float = 0.002,
-                gravity_axis: int = 2) -> dict[str, np.ndarray]:
+                gravity_axis: int = 2, frozen_stamps: bool = False) -> dict[str, np.ndarray]:
     """Write the drive (module docstring) as a ROS 2 bag; returns its time series.
 
     Args:
@@ -85,6 +85,7 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
         accel_noise, gyro_noise: White noise, m/s² and rad/s (standard deviation).
         gravity_axis: IMU axis that points up (2: z, as REP 145 with no rotation; 1: the IMU
             mounted on its side with its +y up, its z along base_link -y).
+        frozen_stamps: Every IMU header stamp the first one (a broken driver clock).
     """
     store = get_typestore(Stores.ROS2_JAZZY)
     imu_t = store.types['sensor_msgs/msg/Imu']
@@ -153,7 +154,7 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
                                       covariance=np.zeros(36)))
                 writer.write(c_odom, ns, store.serialize_cdr(odom, odom_t.__msgtype__))
             msg = imu_t(
-                header=header(sec, frame_id),
+                header=header(0.0 if frozen_stamps else sec, frame_id),
                 orientation=quat_t(x=0.0, y=0.0, z=0.0, w=1.0),
                 orientation_covariance=no_orientation,
                 angular_velocity=vec_t(x=float(w_x[k]), y=float(w_y[k]), z=float(w_z[k])),

@@ -124,11 +124,24 @@ def test_unwritable_output_and_missing_paths(good, tmp_path, capsys):
     assert _replay(good, out=blocker / 'out') == 2
     _one_line(capsys, 'cannot write into')
     assert _replay(tmp_path / 'no_such_bag', out=tmp_path / 'out') == 2
-    _one_line(capsys, 'no such file or folder')
+    _one_line(capsys, 'no_such_bag: no such bag')
     empty = tmp_path / 'empty_folder'
     empty.mkdir()
     assert _replay(empty, out=tmp_path / 'out') == 2
-    _one_line(capsys, 'neither a bag nor a folder of bags')
+    _one_line(capsys, 'empty_folder: not a bag')
+
+
+def test_issue12_a_missing_path_or_empty_folder_does_not_stop_a_fleet(good, tmp_path, capsys):
+    """Item 11: the bad paths fail one line each, the good bag among them is replayed."""
+    empty = tmp_path / 'empty_folder'
+    empty.mkdir()
+    out = tmp_path / 'out'
+    assert main(['replay', str(tmp_path / 'no_such_bag'), str(good), str(empty), '--config',
+                 str(CONFIG), '--out', str(out), '--no-plots']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and any('no such bag' in e for e in err) \
+        and any('not a bag' in e for e in err)
+    assert (out / good.name / 'summary.json').is_file()
 
 
 def test_folder_with_bad_bags_among_good_ones(good, good_sqlite, tmp_path, capsys):

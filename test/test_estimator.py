@@ -503,3 +503,19 @@ def test_issue12_a_quaternion_that_contradicts_the_accelerometer_is_not_used(sem
     assert max(abs(o.roll) for o in outs) < 1e-6
     assert max(abs(o.ltr) for o in outs) < 0.01
     assert all(o.level == Level.OK for o in outs)
+
+
+def test_issue12_imu_before_steering_and_speed_raises_no_level(semitrailer):
+    """Item 5: a gentle 0.1 g turn whose IMU arrives 0.5 s before steering and speed (start-up,
+    or after a gap): the observer starts from straight driving and converges, the prediction
+    from it stays advisory; no level above OK (it was ~1 s of ERROR)."""
+    est = Estimator(semitrailer)
+    u, a_y = 15.0, 0.1 * G0
+    levels = []
+    for k in range(600):
+        t = 1.0 + k * 0.005
+        if t >= 1.5:
+            est.update_steering(t, math.atan(a_y * 5.0 / u**2))
+            est.update_speed(t, u)
+        levels.append(est.update_imu(sample(t, (0.0, a_y, G0), (0.0, 0.0, a_y / u))).level)
+    assert all(lv == Level.OK for lv in levels)

@@ -295,3 +295,17 @@ def test_a_sideways_imu_is_diagnosed_with_its_fix(tmp_path, capsys):
                                                 'rotation: [1.5707963267948966, 0.0, 0.0]'))
     assert main(['replay', str(bag), '--config', str(fixed), '--out', str(tmp_path / 'b'),
                  '--no-plots']) == 0
+
+
+def test_issue12_a_bag_with_frozen_imu_stamps_is_no_result(tmp_path, capsys):
+    """Item 10: every IMU stamp equal (one estimate, the rest duplicates) fails with one line
+    and a non-zero status instead of replaying "ok"."""
+    from tank_slosh_ros.cli import main
+
+    bag = tmp_path / 'frozen'
+    write_drive(bag, frozen_stamps=True, duration=5.0, rate=100.0)
+    assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(tmp_path / 'o'),
+                 '--no-plots']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'accepted only 1 of the 500 IMU samples' in err[0]
+    assert 'duplicate 499' in err[0]

@@ -200,3 +200,15 @@ def test_estimator_exception_is_caught_and_reported(harness, monkeypatch):
     monkeypatch.undo()
     alive(harness, 1.2)
 
+
+
+def test_issue12_a_wrapped_lost_count_is_no_count():
+    """Item 9: a ``message_lost`` change read as unsigned from a negative (2^64 - k) or beyond
+    any real count adds nothing; real counts add themselves."""
+    from tank_slosh_ros.ros.node import lost_change
+
+    assert lost_change(3) == 3
+    assert lost_change(0) == 0
+    assert lost_change(18446744086594453504) == 0
+    assert lost_change((1 << 64) - 5) == 0
+    assert lost_change(-2) == 0

@@ -146,21 +146,18 @@ def bag_name(path: Path) -> str:
 def find_bags(paths: Sequence[str | Path]) -> list[Path]:
     """The bags named by ``paths``: bags themselves, or folders holding bags (one level).
 
-    Raises:
-        BagError: A path does not exist, or a folder holds no bag.
+    A path that does not exist, or a folder that holds no bag, is kept as it is: opening it
+    fails for that bag alone with one line (``InputBag``), and a fleet goes on with the others
+    (issue 12 item 11: one such path used to abort the whole run).
     """
     found: list[Path] = []
     for item in map(Path, paths):
-        if not item.exists():
-            raise BagError(f'{item}: no such file or folder')
-        if is_bag(item) or not item.is_dir():
+        if not item.exists() or is_bag(item) or not item.is_dir():
             found.append(item)
             continue
         children = sorted(p for p in item.iterdir()
                           if not p.name.startswith('.') and (is_bag(p) or _looks_like_bag(p)))
-        if not children:
-            raise BagError(f'{item}: neither a bag nor a folder of bags')
-        found.extend(children)
+        found.extend(children or [item])
     return found
 
 

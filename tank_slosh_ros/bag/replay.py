@@ -235,7 +235,13 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
     if not rows:
         why = health.get('imu', {}).get('message', '') or 'no reason given'
         raise NoEstimatesError(f'the estimator accepted none of the {counts["imu"]} IMU samples '
-                          f'({why})', counts=counts, health=health)
+                               f'({why})', counts=counts, health=health)
+    if len(rows) < max(_MIN_ESTIMATES, _MIN_ACCEPTED * counts['imu']):
+        rejected = health.get('imu', {}).get('rejected', {})
+        why = ', '.join(f'{k} {v}' for k, v in sorted(rejected.items())) or 'no reason given'
+        raise NoEstimatesError(f'the estimator accepted only {len(rows)} of the {counts["imu"]} '
+                               f'IMU samples (refused: {why}): too little to be a result',
+                               counts=counts, health=health)
     ns = np.array(stamps, dtype=np.int64)
     return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
                         table=_columns(ns, rows, fills), changes=changes, counts=counts,
@@ -305,8 +311,16 @@ def staged_output(out_dir: str | Path, name: str, *, overwrite: bool) -> Iterato
                 shutil.rmtree(tmp)
 
 
+_MIN_ESTIMATES = 10
+"""Fewer accepted IMU samples than this are no replay result (issue 12 item 10: a bag whose
+stamps were all equal "replayed" as one estimate)."""
+
+_MIN_ACCEPTED = 0.5
+"""... nor is one in which the estimator refused more than half of the IMU samples."""
+
+
 class NoEstimatesError(BagError):
-    """The estimator accepted none of a bag's IMU samples (``health`` says why).
+    """The estimator accepted none, or too few, of a bag's IMU samples (``health`` says why).
 
     Args:
         message: The one-line reason.

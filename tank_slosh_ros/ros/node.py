@@ -133,6 +133,21 @@ def warm_up_estimator(config: Config) -> None:
     estimator.health()
 
 
+_LOST_LIMIT = 1 << 32
+"""A ``message_lost`` count change at or above this is no count (issue 12 item 9: after large
+messages the middleware reported 18446744086594453504, a negative change read as unsigned)."""
+
+
+def lost_change(change: int) -> int:
+    """The number of IMU messages a ``message_lost`` event adds.
+
+    Its ``total_count_change``, or 0 where that cannot be a count (negative, or wrapped through
+    64 bits).
+    """
+    change = int(change)
+    return change if 0 <= change < _LOST_LIMIT else 0
+
+
 class EstimatorFailureError(TankSloshError):
     """The estimator raised: it never does on bad input, so this is a failure of the model."""
 
@@ -338,8 +353,9 @@ class MonitorNode(Node):
     def _on_imu_lost(self, info: Any) -> None:
         """IMU samples the middleware reports lost in transport (not queue overflow)."""
         counters = self._counters['imu']
-        counters.lost += info.total_count_change
-        counters.window_lost += info.total_count_change
+        change = lost_change(info.total_count_change)
+        counters.lost += change
+        counters.window_lost += change
 
     def _on_imu(self, raw: bytes) -> None:
         """One serialized ``Imu``: estimate, publish the wrench, LTR and TTR as bytes.
