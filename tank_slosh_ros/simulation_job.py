@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +27,20 @@ def _driver_wheelbase(vehicle: Vehicle) -> float:
     return -min(tractor)
 
 
+MAX_SPEED = 70.0
+"""Largest initial speed of a manoeuvre, m/s (the estimator's plausible speed range)."""
+
+MAX_DURATION = 3600.0
+"""Longest manoeuvre, s: an hour of drive (issue 12 item 14: 1e9 s asked for 745 GiB)."""
+
+
 def build_manoeuvre(name: str, vehicle: Vehicle, *, speed: float | None = None,
                     overrides: dict[str, float] | None = None) -> Manoeuvre:
     """A named manoeuvre for ``vehicle`` with keyword overrides (SI units).
 
     Raises:
-        ConfigError: For an unknown manoeuvre or parameter.
+        ConfigError: For an unknown manoeuvre or parameter, a value that is not finite, a speed
+            outside ``(0, MAX_SPEED]`` or a duration outside ``(0, MAX_DURATION]``.
     """
     if name not in MANOEUVRES:
         raise ConfigError(f'unknown manoeuvre {name!r} (known: {", ".join(sorted(MANOEUVRES))})')
@@ -44,6 +53,16 @@ def build_manoeuvre(name: str, vehicle: Vehicle, *, speed: float | None = None,
                           f'{", ".join(accepted)})')
     if speed is not None:
         kwargs['speed'] = speed
+    for key, value in kwargs.items():
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f'manoeuvre {name}: {key} = {value!r} is not a finite number')
+        if key == 'speed' and not 0.0 < value <= MAX_SPEED:
+            raise ConfigError(f'manoeuvre {name}: speed = {value:g} m/s is out of range '
+                              f'(0, {MAX_SPEED:g}] m/s')
+        if key == 'duration' and not 0.0 < value <= MAX_DURATION:
+            raise ConfigError(f'manoeuvre {name}: duration = {value:g} s is out of range '
+                              f'(0, {MAX_DURATION:g}] s')
     if 'wheelbase' in accepted:
         kwargs.setdefault('wheelbase', _driver_wheelbase(vehicle))
     try:

@@ -238,3 +238,19 @@ def test_roll_accelerations_solve_the_mass_matrix(config):
         qdd, _ = model.accelerations(q, qd, 2.0)
         np.testing.assert_allclose(qdd, np.linalg.solve(mass, rhs), rtol=1e-10,
                                    atol=1e-12 * np.max(np.abs(qdd)))
+
+
+@pytest.mark.parametrize(('args', 'needle'), [
+    (['--speed', '1e308'], 'speed = 1e+308 m/s is out of range'),
+    (['--speed', '0'], 'speed = 0 m/s is out of range'),
+    (['--set', 'duration=1e9'], 'duration = 1e+09 s is out of range'),
+    (['--set', 'angle=nan'], 'angle = nan is not a finite number'),
+    (['--set', 'angle=inf'], 'angle = inf is not a finite number'),
+])
+def test_issue12_simulate_refuses_unbounded_inputs(tmp_path, capsys, args, needle):
+    """Item 14: ZeroDivisionError, a 745 GiB allocation and a hang before; one line now."""
+    assert main(['simulate', '--config', str(CONFIG / 'tank_semitrailer.yaml'), '--manoeuvre', 'j_turn',
+                 '--out', str(tmp_path / 'o'), *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / 'o').exists()
