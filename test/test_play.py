@@ -351,9 +351,13 @@ def test_cli_sigint_and_sigterm_end_cleanly(tmp_path: Path, ros_env):
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, ros2_bag: Path, ros_env):
     cases = [
         ([str(tmp_path / 'none')], 'no such bag'),
-        ([str(ros2_bag), '--rate', '-1'], '--rate must be > 0'),
+        ([str(ros2_bag), '--rate', '-1'], '--rate must be in (0, 1000]'),
         ([str(ros2_bag), '--start-offset', '5'], 'past the end of the bag'),
         ([str(ros2_bag), '--remap', 'x'], 'FROM:=TO'),
+        # issue 12 item 14: an OverflowError, a traceback and a playback that never ended
+        ([str(ros2_bag), '--start-offset', '1e308'], '--start-offset must be in [0, 1e+06]'),
+        ([str(ros2_bag), '--remap', '/imu/data:=/bad name!'], 'not a valid ROS 2 topic name'),
+        ([str(ros2_bag), '--clock', '1e9'], '--clock must be a rate in (0, 10000] Hz'),
         ([str(ros2_bag), '--wait-for', '/imu/data', '--wait-timeout', '0.2'],
          'no subscriber on /imu/data'),
     ]

@@ -111,6 +111,16 @@ def message_class(msgtype: str) -> type:
                             f'{package}.msg)') from None
 
 
+MAX_RATE = 1000.0
+"""Fastest playback, times the recorded speed."""
+
+MAX_CLOCK_HZ = 10000.0
+"""Fastest ``/clock`` rate, Hz (issue 12 item 14: 1e9 Hz never finished)."""
+
+MAX_OFFSET = 1.0e6
+"""Largest ``--start-offset``, s (11 days; 1e308 overflowed the nanosecond clock)."""
+
+
 @dataclass(frozen=True)
 class PlayOptions:
     """How to play.
@@ -135,13 +145,15 @@ class PlayOptions:
     node_name: str = 'tank_slosh_player'
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.rate) and self.rate > 0.0):
-            raise PlaybackError(f'--rate must be > 0, got {self.rate!r}')
+        if not (math.isfinite(self.rate) and 0.0 < self.rate <= MAX_RATE):
+            raise PlaybackError(f'--rate must be in (0, {MAX_RATE:g}], got {self.rate!r}')
         if self.clock_hz is not None and not (math.isfinite(self.clock_hz)
-                                              and self.clock_hz > 0.0):
-            raise PlaybackError(f'--clock must be a rate > 0 Hz, got {self.clock_hz!r}')
-        if not (math.isfinite(self.start_offset) and self.start_offset >= 0.0):
-            raise PlaybackError(f'--start-offset must be >= 0 s, got {self.start_offset!r}')
+                                              and 0.0 < self.clock_hz <= MAX_CLOCK_HZ):
+            raise PlaybackError(f'--clock must be a rate in (0, {MAX_CLOCK_HZ:g}] Hz, got '
+                                f'{self.clock_hz!r}')
+        if not (math.isfinite(self.start_offset) and 0.0 <= self.start_offset <= MAX_OFFSET):
+            raise PlaybackError(f'--start-offset must be in [0, {MAX_OFFSET:g}] s, got '
+                                f'{self.start_offset!r}')
         if not (math.isfinite(self.wait_timeout) and self.wait_timeout >= 0.0):
             raise PlaybackError(f'--wait-timeout must be >= 0 s, got {self.wait_timeout!r}')
 

@@ -45,14 +45,25 @@ def parse_remaps(items: Sequence[str]) -> dict[str, str]:
     """``FROM:=TO`` pairs (as ``ros2 bag play --remap``) as a mapping of normalised names.
 
     Raises:
-        PlaybackError: For an item without ``:=`` or with an empty side.
+        PlaybackError: For an item without ``:=``, with an empty side, or whose target is not a
+            valid ROS 2 topic name (rclpy's ``validate_full_topic_name``).
     """
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
     out: dict[str, str] = {}
     for item in items:
         src, sep, dst = item.partition(':=')
         if not sep or not src.strip() or not dst.strip():
             raise PlaybackError(f'--remap expects FROM:=TO, got {item!r}')
-        out[normalise_topic(src)] = normalise_topic(dst)
+        target = normalise_topic(dst)
+        try:
+            validate_full_topic_name(target)
+        except InvalidTopicNameException:
+            raise PlaybackError(f'--remap {item!r}: {target!r} is not a valid ROS 2 topic name '
+                                f'(letters, digits, _ and /, not starting with a digit)'
+                                ) from None
+        out[normalise_topic(src)] = target
     return out
 
 
