@@ -60,6 +60,18 @@ def test_unreachable_scheduler_is_one_clear_error(bags, tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def test_issue12_a_malformed_scheduler_address_is_refused_at_once(bags, tmp_path):
+    """Item 14: ``--scheduler garbage`` printed its error, then a traceback 20 s later (the
+    half-built Client's loop timing out at exit); now one line before any Client exists."""
+    proc = subprocess.run(
+        [sys.executable, '-m', 'tank_slosh_ros.cli', 'replay', str(bags[0]), '--config',
+         str(CONFIG), '--out', str(tmp_path / 'o'), '--no-plots', '--scheduler', 'garbage'],
+        capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 2
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "--scheduler 'garbage'" in err[0] and 'Traceback' not in proc.stderr
+
+
 def test_risk_order():
     rows = [{'bag': 'a', 'status': 'ok', 'max_level': 'WARN', 'peak_ltr': 0.7, 'min_ttr': 2.0},
             {'bag': 'b', 'status': 'failed'},

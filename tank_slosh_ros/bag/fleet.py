@@ -219,9 +219,19 @@ def run_jobs(jobs: Sequence[Job], *, workers: int = 1, scheduler: str | None = N
     if scheduler is not None:
         try:
             from dask.distributed import Client
+            from distributed.comm import parse_address, parse_host_port
         except ImportError:
             raise BagError('--scheduler needs dask.distributed (pip install '
                            '"dask[distributed]>=2024.1")') from None
+        # A malformed address is refused before a Client starts its event loop (which, left
+        # half-built, timed out at exit with a traceback: issue 12 item 14).
+        try:
+            protocol, location = parse_address(scheduler)
+            if protocol in ('tcp', 'tls'):
+                parse_host_port(location)
+        except ValueError as exc:
+            raise BagError(f'--scheduler {scheduler!r}: {exc} (expected tcp://HOST:PORT)'
+                           ) from None
         try:
             client = Client(scheduler, timeout=f'{connect_timeout}s', set_as_default=False)
         except (OSError, TimeoutError) as exc:
