@@ -249,7 +249,8 @@ def test_roll_accelerations_solve_the_mass_matrix(config):
 ])
 def test_issue12_simulate_refuses_unbounded_inputs(tmp_path, capsys, args, needle):
     """Item 14: ZeroDivisionError, a 745 GiB allocation and a hang before; one line now."""
-    assert main(['simulate', '--config', str(CONFIG / 'tank_semitrailer.yaml'), '--manoeuvre', 'j_turn',
+    assert main(['simulate', '--config', str(CONFIG / 'tank_semitrailer.yaml'),
+                 '--manoeuvre', 'j_turn',
                  '--out', str(tmp_path / 'o'), *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
