@@ -479,6 +479,36 @@ def _flatten(tree: Mapping, prefix: str = '') -> dict[str, Any]:
     return out
 
 
+MAX_CONFIG_BYTES = 1 << 20
+"""Largest parameter file read, bytes (issue 12 item 13: ``info /dev/zero`` read until memory
+ran out)."""
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses aliases and duplicate keys.
+
+    A parameter file needs neither; an alias bomb under ``tank.fill`` made a 312 MB error line
+    and a duplicate key silently replaced the first (issue 12 item 13).
+    """
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(None, None, 'aliases (*name) are not allowed in a '
+                                              'parameter file', event.start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict:
+        seen: set = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'duplicate key {key!r}', key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 def read_parameter_file(path: str | Path) -> dict[str, Any]:
     """Read a ROS 2 parameter file and return the node's parameters with dotted names.
 
@@ -492,15 +522,27 @@ def read_parameter_file(path: str | Path) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding='utf-8')
+        if p.exists() and not p.is_file():
+            raise ConfigError(f'{p}: not a regular file')
+        with p.open('rb') as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f'{p}: cannot read the configuration file ({exc.strerror})') from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f'{p}: larger than {MAX_CONFIG_BYTES // 1024} KiB: not a parameter '
+                          f'file')
     try:
-        doc = yaml.safe_load(text)
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'{p}: not UTF-8 text (byte {exc.start})') from None
+    try:
+        doc = yaml.load(text, Loader=_StrictLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         at = f' at line {mark.line + 1}' if mark else ''
-        raise ConfigError(f'{p}: not valid YAML{at}') from None
+        problem = str(getattr(exc, 'problem', '') or '')
+        why = f': {problem}' if ('alias' in problem or 'duplicate' in problem) else ''
+        raise ConfigError(f'{p}: not valid YAML{at}{why}') from None
     if not isinstance(doc, Mapping):
         raise ConfigError(f'{p}: expected a ROS 2 parameter file (a mapping of node names)')
     params: dict[str, Any] = {}

@@ -127,3 +127,27 @@ def test_monitor_settings_defaults_and_values(tmp_path):
 def test_bad_monitor_settings_name_the_key(tmp_path, extra, match):
     with pytest.raises(ConfigError, match=match):
         load_config(_write(tmp_path, GOOD + extra))
+
+
+@pytest.mark.parametrize(('body', 'match'), [
+    (b'tank_slosh_monitor:\n  ros__parameters:\n    tank:\n      fill: &a [0.5]\n'
+     b'      compartment_lengths: *a\n', 'aliases .* are not allowed'),
+    (b'tank_slosh_monitor:\n  ros__parameters:\n    tank:\n      fill: [0.5]\n'
+     b'      fill: [0.6]\n', "duplicate key 'fill'"),
+    (b'tank_slosh_monitor:\n  ros__parameters:\n    tank:\n      section: \xff\xfe\n',
+     'not UTF-8 text'),
+    (b'# ' + b'x' * (1 << 20) + b'\n', 'larger than 1024 KiB'),
+])
+def test_issue12_config_inputs_are_bounded(tmp_path, body, match):
+    """Item 13: an alias bomb, a duplicate key, a non-UTF-8 file and an oversized one are one
+    clear error that names the file."""
+    path = tmp_path / 'c.yaml'
+    path.write_bytes(body)
+    with pytest.raises(ConfigError, match=f'c.yaml: .*{match}'):
+        load_config(path)
+
+
+def test_issue12_a_device_is_not_read_as_a_config():
+    """Item 13: ``info /dev/zero`` read until memory ran out."""
+    with pytest.raises(ConfigError, match='/dev/zero: not a regular file'):
+        load_config('/dev/zero')
