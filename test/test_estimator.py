@@ -166,9 +166,11 @@ def test_ltr_saturates_group_by_group(semitrailer):
     est = Estimator(semitrailer)
     out = est.update_imu(sample(0.01, turn_force(9.0, 0.1), roll=0.1))
     assert out.ltr == 1.0 and out.ltr_groups == (1.0, 1.0, 1.0)
-    out = est.update_imu(sample(0.02, turn_force(-9.0, -0.1), roll=-0.1))
-    assert out is not None
-    out = est.update_imu(sample(1.0, turn_force(4.0, 0.05), roll=0.05))  # after a gap
+    # the other side after a gap (a jump from +9 to -9 m/s² within 10 ms is refused as
+    # implausible: test_issue12_*)
+    out = est.update_imu(sample(0.7, turn_force(-9.0, -0.1), roll=-0.1))
+    assert out.ltr == -1.0 and out.ltr_groups == (-1.0, -1.0, -1.0)
+    out = est.update_imu(sample(1.5, turn_force(4.0, 0.05), roll=0.05))  # after a gap
     assert 0.0 < out.ltr < 1.0 and all(-1.0 <= g <= 1.0 for g in out.ltr_groups)
 
 

@@ -184,13 +184,18 @@ def _steady_samples(cfg, *, speed, a_y, duration, rate=100.0, steer=0.0, spike=N
 
 
 def test_one_sample_spike_raises_no_level():
-    """A 10 ms accelerometer spike (3 g sideways) in straight driving: the LTR that warns is
-    low-passed to 3 Hz and a level needs 50 ms: OK throughout."""
+    """A 10 ms accelerometer spike in straight driving: 3 g sideways is refused as implausible
+    (a jump of the horizontal specific force); 0.8 g sideways passes the plausibility check,
+    but the LTR that warns is low-passed to 3 Hz and a level needs 50 ms: OK throughout."""
     cfg = config()
-    _, outs = _steady_samples(cfg, speed=15.0, a_y=0.0, duration=4.0,
-                              spike=(2.0, (0.0, 30.0, 9.80665)))
-    assert all(o.level == Level.OK for o in outs)
-    assert max(abs(o.ltr) for o in outs) > 0.9      # the raw estimate did see the spike
+    est, outs = _steady_samples(cfg, speed=15.0, a_y=0.0, duration=4.0,
+                                spike=(2.0, (0.0, 30.0, 9.80665)))
+    assert est.health()['imu']['rejected'] == {'implausible': 1}
+    assert all(o.level == Level.OK for o in outs if o is not None)
+    est, outs = _steady_samples(cfg, speed=15.0, a_y=0.0, duration=4.0,
+                                spike=(2.0, (0.0, 8.0, 9.80665)))
+    assert all(o is not None and o.level == Level.OK for o in outs)
+    assert max(abs(o.ltr) for o in outs) > 0.2      # the raw estimate did see the spike
 
 
 def test_walking_pace_vibration_raises_no_level():

@@ -522,7 +522,7 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
     # 2. rate and orientation
     wx, wy, wz = rotate(r, inp[IN_GYRO], inp[IN_GYRO + 1], inp[IN_GYRO + 2])
     have_q = False
-    roll, pitch = 0.0, 0.0
+    roll = 0.0
     if inp[IN_USE_QUAT] != 0.0:
         qx, qy, qz, qw = inp[IN_QUAT], inp[IN_QUAT + 1], inp[IN_QUAT + 2], inp[IN_QUAT + 3]
         n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
@@ -531,7 +531,7 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
             # most a turn's ~25°): a quaternion 90° off the accelerometer is a glitch
             ux, uy, uz = world_up(r, qx / n, qy / n, qz / n, qw / n)
             if ux * gx + uy * gy + uz * gz >= cp[CP_Q_AGREE] * norm:
-                roll, pitch = math.atan2(uy, uz), -math.asin(max(-1.0, min(1.0, ux)))
+                roll = math.atan2(uy, uz)
                 have_q = True
             else:
                 flags |= BAD_ORIENTATION
@@ -555,23 +555,27 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
         st[ST_RD + 1] += k * (st[ST_RD] - st[ST_RD + 1])
     rd = st[ST_RD + 1]
     speed, accel = inp[IN_SPEED], inp[IN_ACCEL]
-    if not have_q:
-        # the specific force at the unit's point without lateral velocity, by rigid-body
-        # kinematics; the yaw acceleration is the gyro's raw difference (unlagged: at the
-        # lever arms of a truck its lag shows, and its noise telescopes in the filter), roll
-        # and pitch accelerations low-passed (their raw noise times the IMU's height would not)
-        if first:
-            rx, ry, rz = 0.0, 0.0, 0.0
-        else:
-            rx, ry, rz = ax, ay, (wz - st[ST_W + 2]) / dt
-        px, py, pz = at_origin(fbx, fby, fbz, wx, wy, wz, rx, ry, rz,
-                               cp[CP_POS] - cp[CP_ZERO], cp[CP_POS + 1], cp[CP_POS + 2])
-        if first:
-            roll, pitch = gravity_angles(px, py, pz, speed, wz, accel)
-        else:
-            roll, pitch = attitude_step(st[ST_ROLL], st[ST_PITCH], dt, cp[CP_TAU_ATT], px, py,
+    # The complementary filter runs on every sample, beside an orientation too (it is never
+    # set from one): when the orientation goes away it takes over from its own state, so that
+    # a glitched orientation of one sample leaves nothing behind (issue 12 item 4).
+    # The specific force at the unit's point without lateral velocity, by rigid-body
+    # kinematics; the yaw acceleration is the gyro's raw difference (unlagged: at the lever
+    # arms of a truck its lag shows, and its noise telescopes in the filter), roll and pitch
+    # accelerations low-passed (their raw noise times the IMU's height would not).
+    if first:
+        rx, ry, rz = 0.0, 0.0, 0.0
+    else:
+        rx, ry, rz = ax, ay, (wz - st[ST_W + 2]) / dt
+    px, py, pz = at_origin(fbx, fby, fbz, wx, wy, wz, rx, ry, rz,
+                           cp[CP_POS] - cp[CP_ZERO], cp[CP_POS + 1], cp[CP_POS + 2])
+    if first:
+        f_roll, f_pitch = gravity_angles(px, py, pz, speed, wz, accel)
+    else:
+        f_roll, f_pitch = attitude_step(st[ST_ROLL], st[ST_PITCH], dt, cp[CP_TAU_ATT], px, py,
                                         pz, wx, wy, wz, speed, accel, cp[CP_GATE], rd)
-    st[ST_ROLL], st[ST_PITCH] = roll, pitch
+    st[ST_ROLL], st[ST_PITCH] = f_roll, f_pitch
+    if not have_q:
+        roll = f_roll
     # 4. the liquid, its wrench and the LTR
     x = np.empty(16)
     if first:

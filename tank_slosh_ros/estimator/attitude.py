@@ -1,9 +1,11 @@
 """Roll and pitch of base_link: from the IMU's orientation when it has one, else a filter.
 
 With a valid orientation (``orientation_covariance[0] != -1``, a finite quaternion of non-zero
-norm) the roll and pitch are those of the quaternion turned into base_link
-(``frames.Mounting.roll_pitch``), and the filter below is set to them so that it takes over
-without a jump when the orientation goes away.
+norm within 45° of the low-passed specific force) the roll and pitch are those of the
+quaternion turned into base_link (``frames.Mounting.roll_pitch``).  The filter below runs on
+beside it and is never set from it: when the orientation goes away the filter goes on from its
+own state, so that a glitched orientation leaves nothing behind (a one-sample quaternion that
+seeded the filter with 0.9 rad of roll kept the LTR 0.26 off for seconds).
 
 Without one, a complementary filter (Mahony, Hamel & Pflimlin, IEEE T-AC 53(5), 2008, in its
 first-order Euler-angle form): the Euler-angle rates from the gyro (ZYX kinematics, Fossen 2011

@@ -93,6 +93,27 @@ _ORIENTATION_AGREE = math.radians(45.0)
 specific force by ~40°, a glitch by anything (issue 12 item 4: 90° and 180° quaternions for 3
 samples gave LTR -1 and 3-4 s of ERROR)."""
 
+_STEP_LIMIT = 5.0
+"""m/s² of horizontal specific force a sample may differ from the last accepted one by, plus
+``_JERK_LIMIT`` per second between them: a truck's lateral jerk is at most tens of m/s³ and its
+vibration a few m/s²; a one-sample spike of 2 g set the liquid sloshing (0.05 of LTR for
+seconds), as a real impulse of that size would."""
+
+_JERK_LIMIT = 500.0
+"""m/s³ (``_STEP_LIMIT``)."""
+
+_RATE_STEP_LIMIT = 0.1
+"""rad/s a sample's rate may differ from the last accepted one's by, plus ``_ANGULAR_ACCEL_LIMIT``
+per second between them: a one-sample roll-rate spike of 1 rad/s was 100 rad/s² to the
+estimator's ``ω̇`` and 0.9 of LTR through the sprung mass's roll inertia."""
+
+_ANGULAR_ACCEL_LIMIT = 20.0
+"""rad/s²: a truck body's roll and yaw accelerations are a few rad/s² even when it tips."""
+
+_JERKS_TO_ACCEPT = 5
+"""After this many samples in a row refused for a jump, the next one is taken: the jump was
+real (or the mounting changed), and the estimator must not lock itself out."""
+
 _REJECTED_IN_A_ROW = 10
 """Consecutive rejected IMU samples that make the IMU's health 'error'."""
 
@@ -196,6 +217,9 @@ class Estimator:
     def reset(self) -> None:
         """Forget the dynamic state and the time line (counters and fills stay)."""
         self._stamp = math.nan  # last accepted IMU stamp
+        self._last_f = (0.0, 0.0, 0.0)  # its specific force, base_link axes, m/s²
+        self._last_w = (0.0, 0.0, 0.0)  # its rate, IMU axes, rad/s
+        self._jerks = 0  # samples refused in a row for a jump of the specific force
         self._candidate = math.nan  # first stamp of a possible new time line
         st = self._st
         st[:] = 0.0
@@ -311,6 +335,22 @@ class Estimator:
                                         f'{_FORCE_RANGE[1]:g})')
             return None
         dt = stamp - self._stamp     # NaN before the first sample
+        if 0.0 < dt <= self._timeout and self._jerks < _JERKS_TO_ACCEPT:
+            fx, fy, _ = self.mounting.rotate((ax, ay, az))
+            step = math.hypot(fx - self._last_f[0], fy - self._last_f[1])
+            lw = self._last_w
+            turn = max(abs(gx - lw[0]), abs(gy - lw[1]), abs(gz - lw[2]))
+            if step > _STEP_LIMIT + _JERK_LIMIT * dt:
+                why = f'its horizontal specific force jumped {step:.3g} m/s²'
+            elif turn > _RATE_STEP_LIMIT + _ANGULAR_ACCEL_LIMIT * dt:
+                why = f'its rate jumped {turn:.3g} rad/s'
+            else:
+                why = ''
+            if why:
+                self._jerks += 1
+                self._reject('implausible', f'IMU sample implausible for a vehicle body: {why} '
+                                            f'in {dt * 1e3:.3g} ms')
+                return None
         when = 'next' if 0.0 < dt <= self._timeout else self._check_time(stamp)
         if when in ('duplicate', 'backwards'):
             self._reject(when, f'IMU stamp {stamp:.6f} s is {when} (last {self._stamp:.6f} s)')
@@ -353,6 +393,9 @@ class Estimator:
         elif unreadable or flags & _kernels.BAD_ORIENTATION:
             self._event('bad_orientation')
         self._candidate = math.nan
+        self._jerks = 0
+        self._last_f = self.mounting.rotate((ax, ay, az))
+        self._last_w = (gx, gy, gz)
         if first and self._accepted:
             self.predictor.reset()
         self._stamp = stamp
