@@ -192,12 +192,13 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
                            '/slosh/wrench'}
     assert counts['/slosh/wrench'] == counts['/rollover/ltr'] == counts['/rollover/ttr'] > 0
     # logged on the drive's clock: each wrench at its receive time less the median latency,
-    # so log - stamp has median 0 and stays within the latency jitter between processes
-    # (milliseconds; 0.1 s allowed on a loaded machine).  A wall-clock log would be years off,
-    # a wrong drive origin seconds.  The first message may be logged a little before its own
-    # stamp when it came faster than the median (CI saw -34 us), so no strict bound at t = 0.
+    # so log - stamp has median 0 (a wall-clock log would be years off, a wrong drive origin
+    # seconds), in receive order.  How far single messages stray from the median is the live
+    # latency's jitter, which a loaded host sets (317 ms seen on one: issue 13), so it is not
+    # bounded here; benchmarks/bench_node.py measures the latency.
     late = logged - stamps
-    assert abs(np.median(late)) < 1e6 and np.abs(late).max() < 1e8, late
+    assert abs(np.median(late)) < 1e6, late
+    assert np.all(np.diff(logged) >= 0)
     assert truth.origin_ns <= stamps[0] < stamps[-1] < truth.origin_ns + (truth.t[-1] + 1) * 1e9
 
 
