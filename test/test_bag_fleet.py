@@ -123,3 +123,16 @@ def test_warm_builds_once_per_configuration_content(tmp_path, monkeypatch):
     bad.write_text('not: [a, config')
     warm([str(bad)])
     assert built == ['a.yaml', 'c.yaml']
+
+
+def test_issue12_a_bag_that_is_none_fails_before_the_model_is_built(tmp_path, monkeypatch):
+    """Item 15: a path that is no bag used to cost the model build (~5 s) before its error."""
+    def no_build(_configs):
+        raise AssertionError('the model was built for a bag that is none')
+
+    monkeypatch.setattr(fleet, 'warm', no_build)
+    for path in (tmp_path / 'missing', tmp_path):
+        row = fleet.run_job(Job('replay', str(path), str(CONFIG), str(tmp_path / 'o'),
+                                ReplayOptions()))
+        assert row['status'] == 'failed' and ('no such bag' in row['error']
+                                              or 'not a bag' in row['error']), row

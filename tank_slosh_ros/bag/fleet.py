@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from tank_slosh_ros._io import atomic_write
-from tank_slosh_ros.bag.reader import bag_name
+from tank_slosh_ros.bag.reader import bag_name, check_bag_path
 from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.errors import TankSloshError
 
@@ -143,6 +143,7 @@ def run_job(job: Job) -> dict:
 
     row: dict[str, Any] = {'bag': bag_name(Path(job.bag)), 'source': job.bag}
     try:
+        check_bag_path(Path(job.bag))   # before the model is built (issue 12 item 15)
         warm([job.config])
         config = load_config(job.config)
         if job.kind == 'replay':

@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 
     from tank_slosh_ros.bag.mcap_chunks import Chunk, IndexedMcap
 
-__all__ = ['BAG_SUFFIXES', 'Copy', 'Event', 'InputBag', 'bag_name', 'find_bags', 'is_bag',
+__all__ = ['BAG_SUFFIXES', 'Copy', 'Event', 'InputBag', 'bag_name', 'check_bag_path',
+           'find_bags', 'is_bag',
            'read_errors']
 
 BAG_SUFFIXES = ('.bag', '.mcap', '.db3')
@@ -138,6 +139,18 @@ def is_bag(path: Path) -> bool:
     return path.suffix in BAG_SUFFIXES and path.is_file()
 
 
+def check_bag_path(path: Path) -> None:
+    """Raise ``BagError`` unless ``path`` exists and is a bag (``is_bag``).
+
+    The checks that need no reader, made before anything is built for the bag.
+    """
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if not is_bag(path):
+        raise BagError(f'{path}: not a bag (a rosbag2 folder with metadata.yaml, or a '
+                       f'{"/".join(BAG_SUFFIXES)} file)')
+
+
 def bag_name(path: Path) -> str:
     """Output name of a bag: its folder name, or its file name without the suffix."""
     return path.name if path.is_dir() else path.stem
@@ -198,11 +211,7 @@ class InputBag:
         self.missing: list[str] = []
 
     def __enter__(self) -> InputBag:
-        if not self.path.exists():
-            raise BagError(f'{self.path}: no such bag')
-        if not is_bag(self.path):
-            raise BagError(f'{self.path}: not a bag (a rosbag2 folder with metadata.yaml, '
-                           f'or a {"/".join(BAG_SUFFIXES)} file)')
+        check_bag_path(self.path)
         try:
             reader = _Reader([self.path], default_typestore=self._default)
             reader.open()
