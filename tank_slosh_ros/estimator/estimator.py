@@ -22,7 +22,8 @@ Per accepted IMU sample (``update_imu``):
 Bad input never raises.  A rejected sample returns ``None`` and is counted by reason in
 ``health()['imu']['rejected']``: ``bad_stamp`` (not finite or <= 0), ``wrong_frame``,
 ``malformed`` (wrong lengths), ``non_finite`` (rate or acceleration), ``implausible`` (a rate
-over ``_RATE_LIMIT`` or a specific force outside ``_FORCE_RANGE``, checked before any state is
+over ``_RATE_LIMIT``, a specific force outside ``_FORCE_RANGE``, or a jump from the last
+accepted sample beyond ``_STEP_LIMIT``/``_RATE_STEP_LIMIT``, checked before any state is
 touched), ``duplicate`` (same stamp),
 ``backwards`` (older stamp), ``gravity`` (the filtered specific force is not along +z of
 base_link: not REP 145, or ``imu.rotation`` wrong; health 'error' until it is).  Counted but
@@ -335,9 +336,9 @@ class Estimator:
                                         f'{_FORCE_RANGE[1]:g})')
             return None
         dt = stamp - self._stamp     # NaN before the first sample
+        f_b = self.mounting.rotate((ax, ay, az))
         if 0.0 < dt <= self._timeout and self._jerks < _JERKS_TO_ACCEPT:
-            fx, fy, _ = self.mounting.rotate((ax, ay, az))
-            step = math.hypot(fx - self._last_f[0], fy - self._last_f[1])
+            step = math.hypot(f_b[0] - self._last_f[0], f_b[1] - self._last_f[1])
             lw = self._last_w
             turn = max(abs(gx - lw[0]), abs(gy - lw[1]), abs(gz - lw[2]))
             if step > _STEP_LIMIT + _JERK_LIMIT * dt:
@@ -394,7 +395,7 @@ class Estimator:
             self._event('bad_orientation')
         self._candidate = math.nan
         self._jerks = 0
-        self._last_f = self.mounting.rotate((ax, ay, az))
+        self._last_f = f_b
         self._last_w = (gx, gy, gz)
         if first and self._accepted:
             self.predictor.reset()
