@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -320,3 +321,42 @@ def test_joint_state_steering_and_twist_speed():
         assert h.node.counters['steering'].errors == 0
     finally:
         h.close()
+
+
+def _rss_mb() -> float:
+    """This process's resident memory, MB (Linux ``/proc/self/statm``)."""
+    with open('/proc/self/statm') as f:
+        return int(f.read().split()[1]) * 4096 / 1e6
+
+
+def test_issue12_fill_flood_is_coalesced(harness):
+    """Item 8: 20 fill changes within 0.5 s, three times over, with IMU samples between.
+
+    One rebuild thread at any time, fewer builds than requests (a request that arrives while
+    a build runs replaces the one waiting), the newest fills end up in the model, and memory
+    after the third flood is within 20 MB of that after the first (the same fills: a
+    superseded model is not kept).
+    """
+    harness.stream(1.0, 1.2, 100.0, speed=10.0)
+    m60 = -_liquid_force_z(harness) / G
+    floods = [[0.2 + 0.03 * j] * 3 for j in range(20)]
+    t, builds, rss, threads = 1.2, [], [], set()
+    for _ in range(3):
+        before = harness.node.builds
+        for fills in floods:
+            harness.fill(fills)
+            threads.add(sum('rebuild' in th.name for th in threading.enumerate()))
+            for _ in range(2):  # 100 Hz of IMU beside 40 Hz of fills
+                harness.imu(imu_msg(t))
+                t += 0.01
+                harness.spin_for(0.0125)
+        t = _run_while_building(harness, t)
+        harness.settle()
+        builds.append(harness.node.builds - before)
+        rss.append(_rss_mb())
+    assert threads == {1}
+    assert all(1 <= b < len(floods) for b in builds), builds
+    harness.stream(t, t + 0.2, 100.0, speed=10.0)
+    m = -_liquid_force_z(harness) / G
+    assert m == pytest.approx(m60 * floods[-1][0] / 0.6, rel=0.01)
+    assert rss[2] - rss[0] <= 20.0, rss

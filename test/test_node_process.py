@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 from test_node_harness import CONFIG, free_domain, imu_msg
 
 from tank_slosh_ros.cli import main
@@ -70,6 +70,77 @@ def test_signal_exits_zero_quickly(sig):
     assert elapsed < 3.0
     assert 'Traceback' not in output
     assert 'monitoring' in output
+
+
+def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, str]:
+    """Start the monitor, send it 20 fill changes in 0.5 s, signal it ``delay`` s later.
+
+    Returns:
+        The exit status and everything the process printed.
+    """
+    domain = free_domain()
+    proc = _monitor(['--params-file', str(CONFIG)], domain)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    try:
+        imu = probe.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
+        fill = probe.create_publisher(Float64MultiArray, 'fill_level', 10)
+        end = time.monotonic() + 60.0
+        while (imu.get_subscription_count() < 1 or fill.get_subscription_count() < 1) \
+                and time.monotonic() < end:
+            assert proc.poll() is None, proc.stdout.read()
+            executor.spin_once(timeout_sec=0.05)
+        assert imu.get_subscription_count() >= 1, 'monitor did not come up'
+        for k in range(20):
+            imu.publish(imu_msg(1.0 + 0.01 * k))
+            executor.spin_once(timeout_sec=0.01)
+        for j in range(20):
+            fill.publish(Float64MultiArray(data=[0.2 + 0.03 * j] * 3))
+            executor.spin_once(timeout_sec=0.025)
+        start = time.monotonic()
+        while time.monotonic() - start < delay:
+            executor.spin_once(timeout_sec=0.01)
+        proc.send_signal(sig)
+        code = proc.wait(timeout=60.0)
+        output = proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+    return code, output
+
+
+_SHUTDOWN_NOISE = ('Traceback', 'terminate called', 'Exception ignored', 'Failed to publish')
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_issue12_signal_during_rebuilds_exits_zero(sig):
+    """Item 7: a signal while fill rebuilds run ends the process with status 0, silently.
+
+    Before, a thread per rebuild was still in compiled code at exit: -6 ("terminate called
+    without an active exception") or 120 (stdout's flush failing) in 3 of 6 tries.
+    """
+    code, output = _signal_during_fill_flood(sig, 0.1)
+    assert code == 0, output[-2000:]
+    assert not [line for line in output.splitlines() if line.startswith(_SHUTDOWN_NOISE)]
+
+
+@pytest.mark.slow
+def test_issue12_signal_during_rebuilds_twenty_of_twenty():
+    """Item 7's acceptance: exit 0 in 20 of 20 tries, SIGINT and SIGTERM alternating, the
+    signal at 0-0.6 s after the flood (during the build under way or the coalesced one)."""
+    codes = []
+    for k in range(20):
+        code, output = _signal_during_fill_flood((signal.SIGINT, signal.SIGTERM)[k % 2],
+                                                 0.03 * k)
+        codes.append(code)
+        assert code == 0, (codes, output[-2000:])
 
 
 def test_unknown_key_in_parameter_file_is_a_one_line_error(tmp_path: Path, capsys):

@@ -38,20 +38,20 @@ Parameter changes are validated whole (``parameters.apply_changes``); a rejected
 returns ``successful=False`` with the reason and leaves the node as it was.  A change of the
 tank, the vehicle, the IMU mounting, the estimator or warning settings, and a fill (parameter
 ``tank.fill`` or a ``fill_level`` message) that moves by more than ``estimator.fill_deadband``,
-builds a new ``Estimator`` in a worker thread (0.5-2 s) while the old one keeps processing;
-it is swapped in just before the next IMU sample, with the newest steering, speed and fill
-replayed into it (the liquid's dynamic state restarts from that sample).  Smaller fill
-changes go to ``Estimator.update_fill``.  ``node.*`` rates re-create the timers;
-``steering.ratio`` and ``steering.joint_name`` apply at the next message.
+builds a new ``Estimator`` in the node's one worker thread (0.5-2 s; ``Rebuilder``: the
+newest request wins, a flood of changes costs at most two builds, ``destroy_node`` joins it)
+while the old one keeps processing; it is swapped in just before the next IMU sample, with
+the newest steering, speed and fill replayed into it (the liquid's dynamic state restarts
+from that sample).  Smaller fill changes go to ``Estimator.update_fill``.  ``node.*`` rates
+re-create the timers; ``steering.ratio`` and ``steering.joint_name`` apply at the next
+message.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -91,15 +91,20 @@ from tank_slosh_ros.ros.qos import (
     no_publisher_events,
     no_subscription_events,
 )
+from tank_slosh_ros.ros.rebuilder import Rebuilder
 
-__all__ = ['LOG_THROTTLE', 'STALE_CHECK_PERIOD', 'WARM_UP_SECONDS', 'MonitorNode',
-           'warm_up_estimator']
+__all__ = ['LOG_THROTTLE', 'REBUILD_JOIN_TIMEOUT', 'STALE_CHECK_PERIOD', 'WARM_UP_SECONDS',
+           'MonitorNode', 'warm_up_estimator']
 
 LOG_THROTTLE = 5.0
 """Shortest interval between two log lines about the same input's bad messages, s."""
 
 STALE_CHECK_PERIOD = 0.05
 """Period of the staleness check, s of node clock (adds at most this to a timeout)."""
+
+REBUILD_JOIN_TIMEOUT = 30.0
+"""Longest wait at ``destroy_node`` for a rebuild in progress, s (a build takes 0.1-2 s, more
+while numba compiles)."""
 
 _INPUTS = ('imu', 'steering', 'speed', 'fill')
 _REBUILD_PREFIXES = ('tank.', 'vehicle.', 'axles.', 'trailer.', 'imu.', 'estimator.',
@@ -152,16 +157,9 @@ class EstimatorFailureError(TankSloshError):
     """The estimator raised: it never does on bad input, so this is a failure of the model."""
 
 
-@dataclass
-class _Pending:
-    """A rebuilt estimator waiting to be swapped in by the executor thread."""
-
-    generation: int
-    config: Config
-    estimator: Estimator | None
-    drawing: TankDrawing | None
-    seconds: float
-    error: str = ''
+def _build(config: Config) -> tuple[Estimator, TankDrawing]:
+    """What a rebuild makes (in the ``Rebuilder``'s worker thread)."""
+    return Estimator(config), TankDrawing.from_config(config)
 
 
 class MonitorNode(Node):
@@ -227,9 +225,8 @@ class MonitorNode(Node):
         self._proc_max = 0.0
         self._proc_count = 0
 
-        self._lock = threading.Lock()
-        self._generation = 0
-        self._pending: _Pending | None = None
+        self._rebuilder: Rebuilder[Config, tuple[Estimator, TankDrawing]] = Rebuilder(
+            _build, name=f'{NODE_NAME}-rebuild')
         self._rebuilds = 0
         self._rebuild_state = 'idle'
         self._rebuild_seconds = math.nan
@@ -473,7 +470,7 @@ class MonitorNode(Node):
             self._loggers['parameters'].info(f'fills {fills} from {source}: rebuilding the '
                                              f'liquid model in the background')
             self._start_rebuild()
-        elif self._pending_generation() == 0:
+        elif not self._rebuilder.busy:
             self._call(self._estimator.update_fill, stamp, list(fills))
 
     def _on_stale_check(self) -> None:
@@ -513,6 +510,7 @@ class MonitorNode(Node):
             ('node.config', self._hardware_id),
             ('node.rebuild_state', self._rebuild_state),
             ('node.rebuilds', self._rebuilds),
+            ('node.builds', self._rebuilder.builds),
             ('node.last_rebuild_s', self._rebuild_seconds),
             ('node.estimator_exceptions', self._model_errors),
             ('node.last_estimator_exception', self._model_last_error),
@@ -580,64 +578,47 @@ class MonitorNode(Node):
                                                      list(merged['tank.fill']),
                                                      'parameter tank.fill')
 
-    def _pending_generation(self) -> int:
-        """The generation of a rebuild still running or waiting for its swap (0: none)."""
-        return self._generation if self._rebuild_state == 'building' else 0
-
     def _start_rebuild(self) -> None:
-        """Build an estimator for the current parameters and target fills in a worker thread.
+        """Build an estimator for the current parameters and target fills in the worker.
 
         IMU processing goes on with the old estimator; ``_swap_if_ready`` swaps the new one
-        in.  A newer request supersedes one still building.
+        in.  A newer request supersedes one still waiting or building (``Rebuilder``).
         """
         values = {**self._values, 'tank.fill': list(self._target_fills)}
-        config = config_from_parameters(values, self._where)
-        with self._lock:
-            self._generation += 1
-            generation = self._generation
+        self._rebuilder.request(config_from_parameters(values, self._where))
         self._rebuild_state = 'building'
-        threading.Thread(target=self._build, args=(generation, config), daemon=True,
-                         name=f'{NODE_NAME}-rebuild-{generation}').start()
-
-    def _build(self, generation: int, config: Config) -> None:
-        start = time.perf_counter()
-        try:
-            pending = _Pending(generation, config, Estimator(config),
-                               TankDrawing.from_config(config), 0.0)
-        except Exception as exc:  # reported by the executor thread at the swap
-            pending = _Pending(generation, config, None, None, 0.0,
-                               f'{type(exc).__name__}: {exc}')
-        pending.seconds = time.perf_counter() - start
-        with self._lock:
-            if generation == self._generation:  # else a newer change superseded it
-                self._pending = pending
 
     def _swap_if_ready(self) -> None:
         """In the executor thread, just before an IMU sample: swap a rebuilt estimator in."""
-        if self._pending is None:
+        built = self._rebuilder.take()
+        if built is None:
             return
-        with self._lock:
-            pending, self._pending = self._pending, None
-        if pending is None:
-            return
-        self._rebuild_seconds = pending.seconds
-        if pending.estimator is None:
-            self._rebuild_state = f'failed: {pending.error}'
+        self._rebuild_seconds = built.seconds
+        if built.result is None:
+            self._rebuild_state = f'failed: {built.error}'
             self._loggers['parameters'].error(f'estimator rebuild failed, keeping the old '
-                                              f'one: {pending.error}')
+                                              f'one: {built.error}')
             return
-        estimator = pending.estimator
+        estimator, drawing = built.result
         for key, update in (('steering', estimator.update_steering),
                             ('speed', estimator.update_speed),
                             ('fill', estimator.update_fill)):
             if key in self._latest:
                 update(*self._latest[key])
-        self._estimator, self._drawing = estimator, pending.drawing
-        self._hardware_id = str(pending.config.path)
+        self._estimator, self._drawing = estimator, drawing
+        self._hardware_id = str(built.config.path)
         self._rebuilds += 1
         self._rebuild_state = 'idle'
-        self._loggers['parameters'].info(f'estimator rebuilt in {pending.seconds:.2f} s '
+        self._loggers['parameters'].info(f'estimator rebuilt in {built.seconds:.2f} s '
                                          f'and swapped in')
+
+    def destroy_node(self) -> None:
+        """Join the rebuild worker (after the build it may be in), then destroy the node."""
+        rebuilder = getattr(self, '_rebuilder', None)
+        if rebuilder is not None and not rebuilder.close(REBUILD_JOIN_TIMEOUT):
+            self.get_logger().warning(f'a rebuild did not end within {REBUILD_JOIN_TIMEOUT} s '
+                                      f'of shutdown')
+        super().destroy_node()
 
     # -- for tests and tools ----------------------------------------------------------------
     @property
@@ -649,6 +630,11 @@ class MonitorNode(Node):
     def counters(self) -> Mapping[str, InputCounters]:
         """The node's per-input counters (imu, steering, speed, fill)."""
         return self._counters
+
+    @property
+    def builds(self) -> int:
+        """Estimator builds started in the worker (a superseded request is never built)."""
+        return self._rebuilder.builds
 
     @property
     def rebuild_state(self) -> str:
