@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
@@ -29,25 +32,46 @@ def _monitor(args: list[str], domain: int) -> subprocess.Popen:
                             text=True)
 
 
-@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
-def test_signal_exits_zero_quickly(sig):
+@contextlib.contextmanager
+def _monitor_and_probe(args: list[str]) -> Iterator[tuple[subprocess.Popen, Node,
+                                                          SingleThreadedExecutor]]:
+    """A ``tank-slosh monitor`` process and a probe node on its own ROS domain."""
     domain = free_domain()
-    proc = _monitor(['--params-file', str(CONFIG), '--ros-args', '-r',
-                     'rollover/ltr:=/ltr_out'], domain)
+    proc = _monitor(args, domain)
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     probe = Node('probe', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
-    got = []
     try:
+        yield proc, probe, executor
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def _wait_for_subscribers(proc: subprocess.Popen, executor: SingleThreadedExecutor,
+                          *pubs: Any) -> None:
+    end = time.monotonic() + 60.0
+    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < end:
+        assert proc.poll() is None, proc.stdout.read()
+        executor.spin_once(timeout_sec=0.05)
+    assert all(p.get_subscription_count() >= 1 for p in pubs), 'monitor did not come up'
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_signal_exits_zero_quickly(sig):
+    args = ['--params-file', str(CONFIG), '--ros-args', '-r', 'rollover/ltr:=/ltr_out']
+    got = []
+    with _monitor_and_probe(args) as (proc, probe, executor):
         pub = probe.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         probe.create_subscription(Float64, '/ltr_out', got.append, 10)
+        _wait_for_subscribers(proc, executor, pub)
         end = time.monotonic() + 30.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < end:
-            assert proc.poll() is None, proc.stdout.read()
-            executor.spin_once(timeout_sec=0.05)
-        assert pub.get_subscription_count() >= 1, 'monitor did not come up'
         k = 0
         while not got and time.monotonic() < end:
             pub.publish(imu_msg(1.0 + 0.01 * k))
@@ -59,13 +83,6 @@ def test_signal_exits_zero_quickly(sig):
         code = proc.wait(timeout=10.0)
         elapsed = time.monotonic() - start
         output = proc.stdout.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
     assert code == 0, output
     assert elapsed < 3.0
     assert 'Traceback' not in output
@@ -78,22 +95,10 @@ def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, s
     Returns:
         The exit status and everything the process printed.
     """
-    domain = free_domain()
-    proc = _monitor(['--params-file', str(CONFIG)], domain)
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    probe = Node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    try:
+    with _monitor_and_probe(['--params-file', str(CONFIG)]) as (proc, probe, executor):
         imu = probe.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         fill = probe.create_publisher(Float64MultiArray, 'fill_level', 10)
-        end = time.monotonic() + 60.0
-        while (imu.get_subscription_count() < 1 or fill.get_subscription_count() < 1) \
-                and time.monotonic() < end:
-            assert proc.poll() is None, proc.stdout.read()
-            executor.spin_once(timeout_sec=0.05)
-        assert imu.get_subscription_count() >= 1, 'monitor did not come up'
+        _wait_for_subscribers(proc, executor, imu, fill)
         for k in range(20):
             imu.publish(imu_msg(1.0 + 0.01 * k))
             executor.spin_once(timeout_sec=0.01)
@@ -104,16 +109,7 @@ def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, s
         while time.monotonic() - start < delay:
             executor.spin_once(timeout_sec=0.01)
         proc.send_signal(sig)
-        code = proc.wait(timeout=60.0)
-        output = proc.stdout.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
-    return code, output
+        return proc.wait(timeout=60.0), proc.stdout.read()
 
 
 _SHUTDOWN_NOISE = ('Traceback', 'terminate called', 'Exception ignored', 'Failed to publish')
