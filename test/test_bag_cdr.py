@@ -3,9 +3,11 @@
 import math
 import random
 import struct
+from binascii import crc32
 
 import numpy as np
 import pytest
+from bag_damage import chunk_crcs_zeroed
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
@@ -263,8 +265,12 @@ def test_result_writer_writes_the_bytes_of_rosbags_writer(tmp_path):
     names = _write(Writer, tmp_path / 'a' / 'bag', messages)
     assert _write(ResultWriter, tmp_path / 'b' / 'bag', messages) == names
     for name in names:
-        assert (tmp_path / 'a' / 'bag' / name).read_bytes() == \
-            (tmp_path / 'b' / 'bag' / name).read_bytes(), name
+        ours = (tmp_path / 'b' / 'bag' / name).read_bytes()
+        if name.endswith('.mcap'):
+            chunks, ours = chunk_crcs_zeroed(ours)
+            assert len(chunks) >= 3
+            assert all(crc == crc32(body) for crc, body in chunks)
+        assert (tmp_path / 'a' / 'bag' / name).read_bytes() == ours, name
     assert (tmp_path / 'a' / 'bag' / 'bag.mcap').stat().st_size > 2 * 2**20
 
 

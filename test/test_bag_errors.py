@@ -1,8 +1,10 @@
 """Bad input to ``replay`` and ``validate``: one clear line per bag, non-zero exit, no debris."""
 
 import shutil
+from binascii import crc32
 
 import pytest
+from bag_damage import chunk_crcs_zeroed, damaged_bag
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from test_bag_helpers import CONFIG, MILD, synth_bag
@@ -73,6 +75,20 @@ def test_truncated_mcap(good, tmp_path, capsys):
     assert _replay(bag, out=tmp_path / 'out') == 2
     _one_line(capsys, str(bag), 'error: cannot')
     assert not (tmp_path / 'out' / 'cut').exists()
+    _no_debris(tmp_path / 'out')
+
+
+@pytest.mark.parametrize('how', ['crc', f'length={2**64 - 1}', 'length=100'])
+def test_issue12_synth_writes_chunk_crcs_and_a_damaged_chunk_fails(good, tmp_path, capsys,
+                                                                   how):
+    """Item 15: ``synth`` wrote CRC 0 (a flipped bit went unnoticed); now every chunk carries
+    the CRC-32 of its records, and a replay of a damaged chunk fails with one line."""
+    chunks, _ = chunk_crcs_zeroed(next(good.glob('*.mcap')).read_bytes())
+    assert chunks and all(crc == crc32(body) != 0 for crc, body in chunks)
+    bag = damaged_bag(good, tmp_path / 'damaged', how)
+    assert _replay(bag, out=tmp_path / 'out') == 2
+    _one_line(capsys, str(bag), 'cannot read')
+    assert not (tmp_path / 'out' / 'damaged').exists()
     _no_debris(tmp_path / 'out')
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_damage import damaged_bag
 
 from tank_slosh_ros.playback.schedule import (
     CLOCK,
@@ -202,6 +203,18 @@ def test_missing_and_unreadable_bags(tmp_path: Path):
         BagSource(tmp_path / 'junk')
 
 
+@pytest.mark.parametrize('how', ['crc', f'length={8 << 30}', f'length={1 << 62}',
+                                 f'length={2**64 - 1}', 'length=100'])
+def test_issue12_a_damaged_chunk_is_a_playback_error(ros2_bag: Path, tmp_path: Path, how):
+    """Item 12: a traceback before (CRC mismatch, a length past 2^63), or a playback of 0
+    messages with exit status 0 (rosbags skips the rest of a chunk whose record overruns)."""
+    source = BagSource(damaged_bag(ros2_bag, tmp_path / 'damaged', how))
+    with source, pytest.raises(PlaybackError, match=r'cannot read the bag|damaged: 0 of the'):
+        list(source.messages())
+    with BagSource(ros2_bag) as intact:
+        assert len(list(intact.messages())) == sum(p.count for p in intact.plans)
+
+
 def test_ros1_bag_converted_to_the_ros2_layout(tmp_path: Path):
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
@@ -360,6 +373,10 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, ros2_bag: Path, ro
         ([str(ros2_bag), '--clock', '1e9'], '--clock must be a rate in (0, 10000] Hz'),
         ([str(ros2_bag), '--wait-for', '/imu/data', '--wait-timeout', '0.2'],
          'no subscriber on /imu/data'),
+        # issue 12 item 12: tracebacks before
+        ([str(damaged_bag(ros2_bag, tmp_path / 'crc', 'crc'))], 'Chunk checksum mismatch'),
+        ([str(damaged_bag(ros2_bag, tmp_path / 'max', f'length={2**64 - 1}'))],
+         'cannot read the bag after 0 messages'),
     ]
     for args, message in cases:
         proc = _play_cli(*args, env=dict(os.environ))

@@ -8,8 +8,11 @@ summary, ``metadata.yaml``) and writes a message record (MCAP specification, "Me
 record, op ``0x05``: channel id ``uint16``, sequence ``uint32``, log time and publish time
 ``uint64``, data; https://mcap.dev/spec#message-op0x05) with one ``struct.pack``, and packs
 a chunk and its message indexes the same way (https://mcap.dev/spec#chunk-op0x06).  The file
-is byte-for-byte what ``rosbags.rosbag2.Writer`` writes; ``test/test_bag_cdr.py`` checks
-that, so an upgrade of rosbags that changes its internals shows up there.
+is byte-for-byte what ``rosbags.rosbag2.Writer`` writes but for each chunk's
+``uncompressed_crc``: rosbags 0.11 leaves it 0 ("not computed"), so a flipped bit in a chunk
+went unnoticed; here it is the CRC-32 of the chunk's records (issue 12 item 15), which every
+MCAP reader checks.  ``test/test_bag_cdr.py`` checks both, so an upgrade of rosbags that
+changes its internals shows up there.
 
 ``copy_chunk`` writes a block of ready message records as one chunk: the chunks of an MCAP
 input bag (``mcap_chunks``) and the outputs encoded a block at a time.  Chunks then overlap
@@ -22,6 +25,7 @@ from __future__ import annotations
 import functools
 import itertools
 import struct
+from binascii import crc32
 from collections import defaultdict
 from io import BytesIO
 from types import MappingProxyType
@@ -149,9 +153,10 @@ class _McapStorage(McapWriter):
               indexes: Sequence[tuple[int, int, bytes]]) -> None:
         """Write a chunk of the message records ``body`` and its message indexes.
 
-        MCAP records "Chunk" (op ``0x06``), "Message Index" (``0x07``, one per channel:
-        ``(channel id, message count, packed (log time, offset) pairs)`` of ``indexes``, in
-        their order) and the pending "Chunk Index" (``0x08``), as rosbags' ``close_chunk``.
+        MCAP records "Chunk" (op ``0x06``, with the CRC-32 of ``body``), "Message Index"
+        (``0x07``, one per channel: ``(channel id, message count, packed (log time, offset)
+        pairs)`` of ``indexes``, in their order) and the pending "Chunk Index" (``0x08``), as
+        rosbags' ``close_chunk``.
         """
         self.message_start_time = min(self.message_start_time, start)
         self.message_end_time = max(self.message_end_time, end)
@@ -159,7 +164,7 @@ class _McapStorage(McapWriter):
             self.channel_stats[cid] += n
         compressed = self.compressor(body)
         kind = self.compression.encode()
-        record = b''.join((_CHUNK.pack(start, end, len(body), 0, len(kind)), kind,
+        record = b''.join((_CHUNK.pack(start, end, len(body), crc32(body), len(kind)), kind,
                            _U64.pack(len(compressed)), compressed))
         out = self.bio
         chunk_start = out.tell()

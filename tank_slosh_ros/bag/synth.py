@@ -139,8 +139,9 @@ def write_synthetic_bag(config: Config, manoeuvre: str, out: str | Path, *,
         ConfigError: Bad manoeuvre, fill or rates.
         BagError: ``out`` exists (without ``overwrite``) or cannot be written.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2 import StoragePlugin
 
+    from tank_slosh_ros.bag.mcap import ResultWriter
     from tank_slosh_ros.physics.simulate import simulate
     from tank_slosh_ros.simulation_job import build_manoeuvre
 
@@ -235,7 +236,7 @@ def write_synthetic_bag(config: Config, manoeuvre: str, out: str | Path, *,
     try:
         bag = tmp / out.name
         plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
-        with Writer(bag, version=9, storage_plugin=plugin) as writer:
+        with ResultWriter(bag, version=9, storage_plugin=plugin) as writer:
             writer.set_custom_data('tank_slosh_ros.synth', json.dumps(info, sort_keys=True))
             conns = {name: writer.add_connection(name, typ, typestore=store)
                      for name, typ in types.items()}

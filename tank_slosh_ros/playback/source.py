@@ -176,6 +176,7 @@ class BagSource:
         remap: Bag topic -> published topic, normalised names (see :func:`parse_remaps`).
 
     Attributes:
+        path: The bag, as given.
         plans: One :class:`TopicPlan` per published topic.
         skipped: ``(bag topic, reason)`` of each topic that cannot be published.
         start_time: First log time in the bag, ns.
@@ -192,6 +193,7 @@ class BagSource:
         from rosbags.typesys import Stores, get_typestore
 
         path = Path(path)
+        self.path = path
         if not path.exists():
             raise PlaybackError(f'{path}: no such bag')
         self._jazzy = get_typestore(Stores.ROS2_JAZZY)
@@ -271,12 +273,29 @@ class BagSource:
     def messages(self, start_ns: int | None = None) -> Iterator[BagMessage]:
         """The selected messages from log time ``start_ns`` (ns, default: the start), in order.
 
+        A damaged bag ends the iteration with ``PlaybackError``, never with a traceback nor
+        silently: a chunk that fails its CRC, a record whose length overruns its chunk (rosbags
+        raises, or skips the rest of the chunk), and a playback from the start that yields
+        fewer messages than the bag's index lists (issue 12 item 12).
+
         Raises:
-            PlaybackError: If a ROS 1 message cannot be converted to CDR.
+            PlaybackError: If the bag cannot be read to its end, or a ROS 1 message cannot be
+                converted to CDR.
         """
         from rosbags.serde import SerdeError
 
-        for conn, stamp, raw in self._reader.messages(self._connections, start=start_ns):
+        from tank_slosh_ros.bag.reader import read_errors
+
+        n = 0
+        messages = self._reader.messages(self._connections, start=start_ns)
+        while True:
+            try:
+                conn, stamp, raw = next(messages)
+            except StopIteration:
+                break
+            except (*read_errors(), OverflowError) as exc:
+                raise PlaybackError(f'{self.path}: cannot read the bag after {n} messages '
+                                    f'({type(exc).__name__}: {exc})') from None
             if self._ros1:
                 try:
                     data = bytes(self._store.ros1_to_cdr(raw, conn.msgtype))
@@ -285,7 +304,12 @@ class BagSource:
                                         f'message at {stamp} ns to CDR ({exc})') from None
             else:
                 data = bytes(raw)
+            n += 1
             yield BagMessage(stamp, self._index[conn.id], data)
+        listed = sum(plan.count for plan in self.plans)
+        if (start_ns is None or start_ns <= self.start_time) and n < listed:
+            raise PlaybackError(f'{self.path}: damaged: {n} of the {listed} messages its '
+                                f'index lists could be read')
 
     def close(self) -> None:
         """Close the bag."""
