@@ -162,15 +162,22 @@ def test_rigid_vehicle_ltr_closed_form():
     assert out.ltr == pytest.approx(2.0 * h_cg * 2.0 / (track * G0), rel=1e-9)
 
 
+def _after_gap(est, t, f, *, roll):
+    """The output at ``t`` after a stamp gap: the sample at ``t - 0.01`` s is held back
+    (``ahead``), the one at ``t`` confirms the new time line."""
+    assert est.update_imu(sample(t - 0.01, f, roll=roll)) is None
+    return est.update_imu(sample(t, f, roll=roll))
+
+
 def test_ltr_saturates_group_by_group(semitrailer):
     est = Estimator(semitrailer)
     out = est.update_imu(sample(0.01, turn_force(9.0, 0.1), roll=0.1))
     assert out.ltr == 1.0 and out.ltr_groups == (1.0, 1.0, 1.0)
     # the other side after a gap (a jump from +9 to -9 m/s² within 10 ms is refused as
     # implausible: test_issue12_*)
-    out = est.update_imu(sample(0.7, turn_force(-9.0, -0.1), roll=-0.1))
+    out = _after_gap(est, 0.7, turn_force(-9.0, -0.1), roll=-0.1)
     assert out.ltr == -1.0 and out.ltr_groups == (-1.0, -1.0, -1.0)
-    out = est.update_imu(sample(1.5, turn_force(4.0, 0.05), roll=0.05))  # after a gap
+    out = _after_gap(est, 1.5, turn_force(4.0, 0.05), roll=0.05)
     assert 0.0 < out.ltr < 1.0 and all(-1.0 <= g <= 1.0 for g in out.ltr_groups)
 
 
@@ -206,9 +213,11 @@ def test_bad_imu_samples_are_rejected_and_counted(semitrailer):
     assert "frame_id 'imu'" in est.health()['imu']['message']
     stale = est.check_stale(1.6)
     assert stale.level == Level.STALE and "frame_id 'imu' is not" in stale.reason
-    # good data after all that is taken and continues the time line
-    out = est.update_imu(sample(1.61, (0.0, 0.0, G0)))
-    assert out is not None and out.stamp == 1.61 and out.level_changed
+    # good data after all that is taken from its second sample (0.61 s after the last
+    # accepted one: the first is held back until the next confirms the new time line)
+    assert est.update_imu(sample(1.61, (0.0, 0.0, G0))) is None
+    out = est.update_imu(sample(1.62, (0.0, 0.0, G0)))
+    assert out is not None and out.stamp == 1.62 and out.level_changed
     assert est.health()['imu']['status'] == 'ok'
 
 
@@ -239,8 +248,11 @@ def test_gap_and_bag_loop_reset_the_state(semitrailer):
         est.update_speed(t, 10.0)
         out = est.update_imu(sample(t, turn_force(3.0 * smooth(t, 0.5, 1.0), 0.0), roll=0.0))
     assert abs(out.free_surface_angle[0]) > 0.05
-    # forward jump of 5 s: restart from equilibrium under the new sample
+    # forward jump of 5 s: the first such sample is held back, the second confirms the new
+    # time line and the state restarts from equilibrium under it
     f = turn_force(1.0, 0.0)
+    assert est.update_imu(sample(6.99, f, roll=0.0)) is None
+    assert counts(est)['ahead'] == 1 and 'gap_reset' not in counts(est, 'events')
     out = est.update_imu(sample(7.0, f, roll=0.0))
     assert out is not None and counts(est, 'events')['gap_reset'] == 1
     assert out.free_surface_angle[0] == pytest.approx(math.atan2(f[1], f[2]), abs=1e-12)
@@ -261,7 +273,12 @@ def test_gap_and_bag_loop_reset_the_state(semitrailer):
     assert est.update_imu(sample(0.2, (0.0, 0.0, G0), roll=0.0)) is None  # 0.79 s back
     assert est.update_imu(sample(1.0, (0.0, 0.0, G0), roll=0.0)) is not None
     assert counts(est)['backwards'] == 2 and counts(est, 'events')['timeline_reset'] == 1
-    assert counts(est, 'events')['gap_reset'] == 1
+    # and so is a single stray stamp far ahead (before, it restarted the state, and the valid
+    # samples after it were refused as going backwards)
+    assert est.update_imu(sample(1000.0, (0.0, 0.0, G0), roll=0.0)) is None
+    for k in range(101, 110):
+        assert est.update_imu(sample(k * 0.01, (0.0, 0.0, G0), roll=0.0)) is not None
+    assert counts(est)['ahead'] == 2 and counts(est, 'events')['gap_reset'] == 1
 
 
 def test_prediction_failure_is_reported(semitrailer, monkeypatch):
@@ -397,7 +414,9 @@ def test_stale_and_recovery(semitrailer):
     assert stale.level == Level.STALE and stale.level_changed and stale.stamp == 1.6
     assert 'no IMU data for 0.60 s' in stale.reason
     assert est.health()['imu']['status'] == 'stale'
-    out = est.update_imu(sample(1.7, (0.0, 0.0, G0)))
+    # 0.7 s after the last sample: held back until the next one confirms the time line
+    assert est.update_imu(sample(1.7, (0.0, 0.0, G0))) is None
+    out = est.update_imu(sample(1.71, (0.0, 0.0, G0)))
     assert out.level == Level.OK and out.level_changed
 
 

@@ -80,8 +80,25 @@ def test_bad_stamps_are_rejected(harness, case):
 
 def test_stamp_jump_resets_and_goes_on(harness):
     harness.stream(5.0, 5.5, 100.0)
-    alive(harness, 60.0)  # a 54.5 s gap: the dynamic state restarts
-    assert harness.node.counters['imu'].rejected == 0
+    # a 54.5 s gap: the first sample after it is held back ('ahead'), the second confirms the
+    # new time line and the dynamic state restarts from it
+    harness.stream(60.0, 60.1, 100.0)
+    assert harness.node.counters['imu'].rejected == 1
+    assert harness.got['slosh/wrench'][-9].header.stamp.sec == 60
+    alive(harness, 60.1)
+    assert imu_health(harness)[1]['imu.rejected'] == 'ahead=1'
+
+
+def test_issue12_one_stamp_far_ahead_neither_resets_nor_blocks(harness):
+    """A single stamp 1000 s ahead among valid samples: refused, and the valid samples after
+    it are answered (before, it restarted the state and the next valid sample was refused as
+    going backwards)."""
+    harness.stream(5.0, 5.5, 100.0)
+    harness.imu(imu_msg(1005.5))
+    harness.last_stamp = 5.49  # the valid stream goes on from where it was
+    alive(harness, 5.5)
+    assert harness.got['slosh/wrench'][-1].header.stamp.sec == 5
+    assert harness.node.counters['imu'].rejected == 1
 
 
 def test_burst_at_ten_times_the_rate(harness):

@@ -24,13 +24,15 @@ Bad input never raises.  A rejected sample returns ``None`` and is counted by re
 ``malformed`` (wrong lengths), ``non_finite`` (rate or acceleration), ``implausible`` (a rate
 over ``_RATE_LIMIT``, a specific force outside ``_FORCE_RANGE``, or a jump from the last
 accepted sample beyond ``_STEP_LIMIT``/``_RATE_STEP_LIMIT``, checked before any state is
-touched), ``duplicate`` (same stamp),
-``backwards`` (older stamp), ``gravity`` (the filtered specific force is not along +z of
-base_link: not REP 145, or ``imu.rotation`` wrong; health 'error' until it is).  Counted but
+touched), ``duplicate`` (same stamp), ``backwards`` (older stamp), ``ahead`` (more than
+``imu_timeout`` after the last accepted stamp, until a second sample confirms the new time
+line), ``gravity`` (the filtered specific force is not along +z of base_link: not REP 145,
+or ``imu.rotation`` wrong; health 'error' until it is).  Counted but
 handled: ``no_orientation`` (covariance[0] = -1: the filter is used), ``bad_orientation``
-(non-finite or zero quaternion: the filter is used), ``gap_reset`` (a stamp gap over
-``imu_timeout``: the dynamic state restarts from the sample), ``timeline_reset`` (two
-consecutive samples far behind the last one: a bag looped; everything restarts).
+(non-finite or zero quaternion: the filter is used), ``gap_reset`` (two consecutive
+samples more than ``imu_timeout`` after the last accepted one: the dynamic state restarts from
+the second), ``timeline_reset`` (two consecutive samples far behind the last one: a bag
+looped; everything restarts).
 """
 
 from __future__ import annotations
@@ -277,25 +279,29 @@ class Estimator:
         self._events[name] = self._events.get(name, 0) + 1
 
     def _check_time(self, stamp: float) -> str:
-        """'first', 'next' or a rejection reason, for a finite stamp > 0."""
+        """'first', 'timeline', 'next' or a rejection reason, for a finite stamp > 0.
+
+        A stamp more than ``imu_timeout`` away from the last accepted one, ahead or behind,
+        is taken only once a second sample follows it within ``imu_timeout`` (a new time
+        line: the IMU came back after a gap, or a bag looped); until then it is refused
+        (``ahead``, ``backwards``), so one wild stamp neither restarts the state nor makes
+        the valid samples after it look old.
+        """
         last = self._stamp
         if math.isnan(last):
             return 'first'
         dt = stamp - last
         if dt == 0.0:
             return 'duplicate'
-        if dt < 0.0:
+        if abs(dt) > self._timeout:
             cand = self._candidate
-            if -dt > self._timeout:
-                if not math.isnan(cand) and 0.0 < stamp - cand <= self._timeout:
-                    self._event('timeline_reset')
-                    return 'timeline'
-                self._candidate = stamp
-            return 'backwards'
-        if dt > self._timeout:
-            self._event('gap_reset')
-            return 'first'
-        return 'next'
+            if not math.isnan(cand) and 0.0 < stamp - cand <= self._timeout:
+                self._candidate = math.nan
+                self._event('gap_reset' if dt > 0.0 else 'timeline_reset')
+                return 'first' if dt > 0.0 else 'timeline'
+            self._candidate = stamp
+            return 'ahead' if dt > 0.0 else 'backwards'
+        return 'backwards' if dt < 0.0 else 'next'
 
     def update_imu(self, sample: ImuSample) -> EstimatorOutput | None:
         """Take one IMU sample; the new estimate, or ``None`` if the sample was rejected."""
@@ -353,7 +359,7 @@ class Estimator:
                                             f'in {dt * 1e3:.3g} ms')
                 return None
         when = 'next' if 0.0 < dt <= self._timeout else self._check_time(stamp)
-        if when in ('duplicate', 'backwards'):
+        if when in ('duplicate', 'backwards', 'ahead'):
             self._reject(when, f'IMU stamp {stamp:.6f} s is {when} (last {self._stamp:.6f} s)')
             return None
         if when == 'timeline':
