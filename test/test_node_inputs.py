@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import random
 import time
 
 import pytest
-from sensor_msgs.msg import JointState
-from test_node_harness import G, Harness, imu_msg, level, values
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu, JointState
+from test_node_harness import FRAME, G, Harness, imu_msg, level, turn_force, values
 
 from tank_slosh_ros.estimator import Level
 
@@ -229,3 +231,97 @@ def test_issue12_a_wrapped_lost_count_is_no_count():
     assert lost_change(18446744086594453504) == 0
     assert lost_change((1 << 64) - 5) == 0
     assert lost_change(-2) == 0
+
+
+_SPECIAL = (math.nan, math.inf, -math.inf, 0.0, -0.0, 1e308, -1e308, 1e3, -1e4, 5e-324)
+
+
+def _malformed(rng: random.Random, t: float, valid: bytes) -> Imu | bytes:
+    """One malformed IMU message near stamp ``t``: bytes that are no message, a message cut
+    short or with flipped bytes, or a message with one field (or all) out of any sense."""
+    kind = rng.randrange(6)
+    if kind == 0:
+        return bytes(rng.randrange(256) for _ in range(rng.randrange(200)))
+    if kind == 1:
+        return valid[:rng.randrange(len(valid))]
+    if kind == 2:
+        raw = bytearray(valid)
+        for _ in range(rng.randint(1, 8)):
+            raw[rng.randrange(len(raw))] = rng.randrange(256)
+        return bytes(raw)
+    if kind == 3:
+        return imu_msg(t, f=(0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0))   # a driver's dropout
+    f, w = [0.0, 1.0, G], [0.0, 0.0, 1.0 / 15.0]
+    q, cov0, stamp, frame = [0.0, 0.0, 0.0, 1.0], -1.0, t, FRAME
+    value = rng.choice(_SPECIAL)
+    field = rng.randrange(12)
+    if field < 3:
+        f[field] = value
+    elif field < 6:
+        w[field - 3] = value
+    elif field < 10:
+        q[field - 6], cov0 = value, 0.01
+    elif field == 10:
+        stamp = rng.choice((1e-9, t - 100.0, t + 1e5, t + 0.6, 2.0**31 - 1.0))
+    else:
+        frame = rng.choice(('', 'base_link', 'x' * 300, 'ünï'))
+    return imu_msg(stamp, f=tuple(f), w=tuple(w), q=tuple(q), cov0=cov0, frame=frame)
+
+
+def _rss_mb() -> float:
+    with open('/proc/self/statm') as f:
+        return int(f.read().split()[1]) * 4096 / 1e6
+
+
+def _check_outputs(h: Harness, live: list[int]) -> None:
+    """Every wrench and LTR received so far finite, the levels kept in ``live``; then the
+    received messages are dropped (the probe's lists would grow the process's memory)."""
+    assert all(math.isfinite(v) for m in h.got['slosh/wrench']
+               for v in (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
+                         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
+    assert all(math.isfinite(m.data) and -1.0 <= m.data <= 1.0 for m in h.got['rollover/ltr'])
+    live += [level(m.status[0]) for m in h.got['rollover/status']]
+    for topic in ('slosh/wrench', 'rollover/ltr', 'rollover/ttr', 'rollover/status',
+                  '/diagnostics'):
+        h.got[topic].clear()
+
+
+def test_issue12_malformed_messages_among_valid_ones(harness, count=10_000):
+    """Acceptance of issue 12: 10,000 malformed IMU messages among valid samples of a steady
+    0.1 g turn at 15 m/s (one or two after each valid one): the node stays up, no estimator
+    exception, every output finite, never ERROR, every valid sample after the last glitch
+    answered with a finite wrench, and resident memory within 20 MB of that after the first
+    1,000."""
+    rng = random.Random(12)
+    t, sent, rss, levels = 1.0, 0, [], []
+    harness.stream(t, t + 0.5, 100.0, speed=15.0, f=turn_force(1.0),
+                   w=lambda _: (0.0, 0.0, 1.0 / 15.0))
+    t += 0.5
+    while sent < count:
+        if round(t * 100) % 10 == 0:
+            harness.odom(t, 15.0)
+        good = imu_msg(t, f=(0.0, 1.0, G), w=(0.0, 0.0, 1.0 / 15.0))
+        harness.imu(good)
+        valid = serialize_message(good)
+        for _ in range(rng.randint(1, 2)):
+            bad = _malformed(rng, t + 0.005, valid)
+            before = harness.node.counters['imu'].received
+            harness.imu_pub.publish(bad)
+            assert harness.spin_until(lambda b=before: harness.node.counters['imu'].received > b)
+            sent += 1
+            if sent % 1_000 == 0:
+                harness.spin_for(0.05)
+                _check_outputs(harness, levels)
+                rss.append(_rss_mb())
+        t += 0.01
+    harness.spin_for(0.05)
+    _check_outputs(harness, levels)
+    for k in range(100):                          # after the last glitch: all answered
+        harness.imu(imu_msg(t + 0.01 * k, f=(0.0, 1.0, G), w=(0.0, 0.0, 1.0 / 15.0)))
+    assert harness.spin_until(lambda: len(harness.got['slosh/wrench']) == 100)
+    _check_outputs(harness, levels)
+    live = levels[levels.index(Level.OK):]        # STALE before the first sample is right
+    assert Level.ERROR not in live and Level.STALE not in live, sorted(set(live))
+    model = values(harness.diagnostics(feed=True)['model health'])
+    assert model['node.estimator_exceptions'] == '0'
+    assert rss[-1] - rss[0] <= 20.0, rss
