@@ -15,6 +15,7 @@ $(STAMP): setup.py setup.cfg requirements-ros.txt package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade 'pip>=23.2' -q
 	$(BIN)/python -m pip install -q -e '.[test]' -r requirements-ros.txt
+	$(BIN)/tank-slosh compile
 	touch $(STAMP)
 
 demo: $(STAMP)

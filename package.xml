@@ -13,6 +13,9 @@
 
   <!-- Runtime: ROS client library and message packages. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -20,15 +23,18 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <!-- Runtime: the physics library. scikit-fem and triangle have no rosdep keys in the
-       default rosdistro; rosdep users install them with pip (see README). -->
+  <!-- Runtime: the physics library and the bag tools. scikit-fem, triangle, rosbags, orjson,
+       threadpoolctl and dask have no rosdep keys in the default rosdistro; rosdep users
+       install them with pip (see README). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-shapely</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
   <export>

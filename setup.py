@@ -27,11 +27,10 @@ setup(
         'scipy>=1.11',
         'scikit-fem>=10.0',
         'triangle>=20230923',
-        'shapely>=2.0',
         'matplotlib>=3.8',
         'PyYAML>=6.0',
-        'numba>=0.60',
-        'rosbags>=0.11.9',          # bag.mcap and bag.mcap_chunks use its MCAP internals
+        'numba>=0.60,<0.69',        # minor-fenced: kernels with _nrt=False (test_kernels_nrt)
+        'rosbags>=0.11.9,<0.12',    # minor-fenced: bag.mcap, bag.reader use its internals
         'ruamel.yaml.clib>=0.2.8',  # rosbags' metadata.yaml through the C loader (faster)
         'orjson>=3.12',             # the table's floats (bag.outputs._csv_rows: its layout)
         'tqdm>=4.66',
@@ -43,6 +42,7 @@ setup(
             'pytest>=8.0',
             'hypothesis>=6.100',
             'mcap>=1.1',                # Foxglove's reader checks the result bags
+            'shapely>=2.0',             # an independent polygon clipping of the sections
             'ruff>=0.5',
         ],
     },

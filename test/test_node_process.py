@@ -86,7 +86,7 @@ def test_signal_exits_zero_quickly(sig):
     assert code == 0, output
     assert elapsed < 3.0
     assert 'Traceback' not in output
-    assert 'monitoring' in output
+    assert 'monitoring' in output and 'ready: subscribed' in output
 
 
 def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, str]:

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import argparse
 import gc
+import math
+import os
 import sys
 from pathlib import Path
 
-__all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'run']
+__all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'process_age', 'run']
 
 HELP = 'run the live ROS 2 rollover monitor node'
 DESCRIPTION = (
@@ -69,6 +71,18 @@ def check_parameter_file(path: Path) -> None:
                           + (f' (known: {", ".join(near)})' if near else ''))
 
 
+def process_age() -> float:
+    """Seconds since this process started (Linux ``/proc``; NaN elsewhere)."""
+    try:
+        with open('/proc/self/stat') as f:
+            start_ticks = int(f.read().rsplit(')', 1)[1].split()[19])  # field 22, starttime
+        with open('/proc/uptime') as f:
+            uptime = float(f.read().split()[0])
+        return uptime - start_ticks / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return math.nan
+
+
 def run(args: argparse.Namespace) -> int:
     """Spin the node on a ``LeanExecutor`` (single-threaded) until shutdown; return 0.
 
@@ -114,6 +128,8 @@ def run(args: argparse.Namespace) -> int:
         # and calls the IMU callback without a Task (tank_slosh_ros/ros/executor.py).
         executor = LeanExecutor(batch=EXECUTOR_BATCH)
         executor.add_node(node)
+        node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
+                               f'started (imports, model build, kernel warm-up)')
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

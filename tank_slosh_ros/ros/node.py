@@ -70,7 +70,7 @@ from visualization_msgs.msg import MarkerArray
 from tank_slosh_ros.config import NODE_NAME, Config, config_from_parameters
 from tank_slosh_ros.errors import TankSloshError
 from tank_slosh_ros.estimator import Estimator, EstimatorOutput, ImuSample, Level
-from tank_slosh_ros.physics.sections import G0
+from tank_slosh_ros.estimator.warm_up import warm_up_estimator
 from tank_slosh_ros.ros import conversions as conv
 from tank_slosh_ros.ros.diagnostics import (
     InputCounters,
@@ -93,8 +93,7 @@ from tank_slosh_ros.ros.qos import (
 )
 from tank_slosh_ros.ros.rebuilder import Rebuilder
 
-__all__ = ['LOG_THROTTLE', 'REBUILD_JOIN_TIMEOUT', 'STALE_CHECK_PERIOD', 'WARM_UP_SECONDS',
-           'MonitorNode', 'warm_up_estimator']
+__all__ = ['LOG_THROTTLE', 'REBUILD_JOIN_TIMEOUT', 'STALE_CHECK_PERIOD', 'MonitorNode']
 
 LOG_THROTTLE = 5.0
 """Shortest interval between two log lines about the same input's bad messages, s."""
@@ -110,32 +109,6 @@ _INPUTS = ('imu', 'steering', 'speed', 'fill')
 _REBUILD_PREFIXES = ('tank.', 'vehicle.', 'axles.', 'trailer.', 'imu.', 'estimator.',
                      'warning.')
 """Parameters the estimator is built from: a change rebuilds it."""
-
-
-WARM_UP_SECONDS = 1.0
-"""Seconds of synthetic samples (100 Hz, 10 Hz prediction) for the warm-up."""
-
-
-def warm_up_estimator(config: Config) -> None:
-    """Drive a throwaway estimator through a short steady turn with steering and speed.
-
-    Every code path of a sample with prediction runs once, so its numba kernels are compiled
-    (or loaded) before the node takes live samples.
-    """
-    estimator = Estimator(config)
-    frame = config.settings.imu.frame_id
-    speed, a_y = 15.0, 1.0
-    for k in range(round(WARM_UP_SECONDS * 100.0)):
-        t = 1.0 + 0.01 * k
-        if k % 5 == 0:
-            estimator.update_steering(t, 0.01)
-            estimator.update_speed(t, speed)
-        estimator.update_imu(ImuSample(
-            stamp=t, frame_id=frame, orientation=(0.0, 0.0, 0.0, 1.0),
-            orientation_covariance=(-1.0, *([0.0] * 8)), angular_velocity=(0.0, 0.0, a_y / speed),
-            linear_acceleration=(0.0, a_y, G0)))
-    estimator.check_stale(1.0 + WARM_UP_SECONDS + 10.0)
-    estimator.health()
 
 
 _LOST_LIMIT = 1 << 32
