@@ -32,6 +32,10 @@ def _monitor(args: list[str], domain: int) -> subprocess.Popen:
                             text=True)
 
 
+_SHUTDOWN_NOISE = ('Traceback', 'terminate called', 'Exception ignored', 'Failed to publish')
+"""Lines that must not appear in the monitor's output on any exit path (issue 13)."""
+
+
 @contextlib.contextmanager
 def _monitor_and_probe(args: list[str]) -> Iterator[tuple[subprocess.Popen, Node,
                                                           SingleThreadedExecutor]]:
@@ -85,7 +89,7 @@ def test_signal_exits_zero_quickly(sig):
         output = proc.stdout.read()
     assert code == 0, output
     assert elapsed < 3.0
-    assert 'Traceback' not in output
+    assert not [line for line in output.splitlines() if line.startswith(_SHUTDOWN_NOISE)]
     assert 'monitoring' in output and 'ready: subscribed' in output
 
 
@@ -112,7 +116,6 @@ def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, s
         return proc.wait(timeout=60.0), proc.stdout.read()
 
 
-_SHUTDOWN_NOISE = ('Traceback', 'terminate called', 'Exception ignored', 'Failed to publish')
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
