@@ -421,7 +421,8 @@ def test_locus_mass_fraction_shallow_rectangle_within_1p5_percent():
     width, depth = 2.0, 0.1  # h/L = 0.05
     section = Rectangle(width, 2 * depth)
     ratio = locus_sloshing_mass_fraction(section, 0.5) / rect_m1_fraction(width, depth)
-    # Exactly π⁴/96 = 1.0147 for every rectangle (sum rule over mode 1): PHYSICS.md's 1.5 %.
+    # Exactly π⁴/96 = 1.0147 for every rectangle (sum rule over mode 1): the 1.5 % of
+    # docs/design_notes.md §4.
     assert ratio == pytest.approx(math.pi**4 / 96, rel=2e-4)
     assert 1.0 < ratio < 1.015
 
@@ -445,7 +446,7 @@ def test_mean_depth_rule_against_exact_prism_modes(depth_ratio):
     length = 8 * radius
     fill = height_to_circle_fill(depth_ratio)
     (exact,) = compartment_frequencies(section, fill, length)
-    # PHYSICS.md: within 0.4 % (measured: <= 0.22 % in ω, <= 0.44 % in ω²).
+    # docs/design_notes.md §3: within 0.4 % (measured: <= 0.22 % in ω, <= 0.44 % in ω²).
     assert longitudinal_frequency(section, fill, length) == pytest.approx(exact, rel=4e-3)
     # The true depth is far off: ω² 25 % (half depth) to 49 % (shallow) too high.
     k = math.pi / length

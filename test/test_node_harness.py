@@ -1,9 +1,9 @@
 """Test harness for the monitor node over real rclpy pub/sub (no launch_testing).
 
 Each ``Harness`` owns a private ``rclpy.context.Context`` on its own ROS domain, the node under
-test and a probe node on one single-threaded executor (ENVIRONMENT.md) — by default the
-``LeanExecutor`` that ``tank-slosh monitor`` spins the node on — with bounded spin loops.
-No tests here: the ``test_node*.py`` modules use it.
+test and a probe node on one single-threaded executor (docs/design_notes.md §7, trap 9) — by
+default the ``LeanExecutor`` that ``tank-slosh monitor`` spins the node on — with bounded spin
+loops.  No tests here: the ``test_node*.py`` modules use it.
 """
 
 from __future__ import annotations

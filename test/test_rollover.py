@@ -96,7 +96,7 @@ def test_liquid_lowers_the_threshold_against_frozen_load(semitrailer, fill):
 
 
 def test_semitrailer_rigid_full_load_threshold_is_a_tankers(semitrailer):
-    """Regulators want 0.35-0.40 g; loaded tankers sit at 0.35-0.45 g (PHYSICS.md)."""
+    """Regulators want 0.35-0.40 g; loaded tankers sit at 0.35-0.45 g (docs/design_notes.md §6)."""
     tank = _with_fill(semitrailer.tank, 1.0)
     srt = static_rollover_threshold(semitrailer.vehicle, tank, liquid='frozen').srt
     assert 0.35 <= srt <= 0.45

@@ -413,7 +413,8 @@ def test_mass_fractions_match_the_fem_locus_rule():
         ref = modes.locus_sloshing_mass_fraction(SECTIONS[name], fill)
         assert model.m1 / model.mass == pytest.approx(ref, rel=2e-3)
         assert model.pendulum_length == pytest.approx(G0 / model.omega1**2, rel=1e-7)
-    # half-full circle: PHYSICS.md's m_1/m = 0.569 for mode 1; the locus mass is ~1 % above
+    # half-full circle: m_1/m = 0.569 (docs/design_notes.md §3) for mode 1; the locus mass is
+    # ~1 % above
     circle = _model('circle', 0.5)
     assert 0.569 < circle.m1 / circle.mass < 0.58
 
@@ -476,7 +477,7 @@ def _energy_integral_ratio(model: LateralSlosh, amp: float) -> float:
 def test_large_amplitude_frequency():
     """60°: the circle's path is the exact pendulum (softening, ω/ω_0 = 0.932).
 
-    The ellipse softens too (PHYSICS.md: large-amplitude sloshing runs below the linear
+    The ellipse softens too (docs/design_notes.md §4: large-amplitude sloshing runs below the linear
     frequency): 4.7 % slower at 60°, half full, by the model's energy integral.  The point mass
     on the locus alone (``J = |P'|²``) was 3.6 % *faster*, as for a bob on the elliptical track.
     """

@@ -1,6 +1,6 @@
 """ROS 2 messages as rosbags objects: the synthetic sensors, the truth and the node's outputs.
 
-The node's outputs follow PRODUCT.md's ROS interface: ``slosh/wrench`` (force and moment of
+The node's outputs follow the README's ROS interface: ``slosh/wrench`` (force and moment of
 the liquid on the vehicle, ``base_link``, stamped with the IMU sample's stamp),
 ``rollover/ltr`` and ``rollover/ttr`` (``Float64``; TTR ``+inf`` when there is none) and
 ``rollover/status`` (``DiagnosticArray``, level OK/WARN/ERROR/STALE, the numbers as

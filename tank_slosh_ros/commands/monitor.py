@@ -18,7 +18,7 @@ HELP = 'run the live ROS 2 rollover monitor node'
 DESCRIPTION = (
     'Run the node tank_slosh_monitor: subscribes to imu/data (sensor_msgs/Imu), '
     'steering_angle, odom and fill_level, publishes slosh/wrench, rollover/ltr, rollover/ttr, '
-    'rollover/status, /diagnostics and slosh/markers (PRODUCT.md, "ROS interface"). '
+    'rollover/status, /diagnostics and slosh/markers (README, "The ROS interface"). '
     'The vehicle comes from a ROS 2 parameter file (--params-file; default: the shipped '
     'tank_semitrailer.yaml); everything after --ros-args goes to ROS (remappings -r, '
     'parameters -p, more --params-file, use_sim_time). Runs until SIGINT or SIGTERM, then '
@@ -123,9 +123,9 @@ def run(args: argparse.Namespace) -> int:
         # while IMU samples queue up.
         gc.collect()
         gc.freeze()
-        # Trap 9 of ENVIRONMENT.md: one single-threaded executor, held for the whole run (the
-        # multi-threaded one drops messages at 1 kHz); the lean one, which reuses its wait set
-        # and calls the IMU callback without a Task (tank_slosh_ros/ros/executor.py).
+        # docs/design_notes.md §7, trap 9: one single-threaded executor, held for the whole
+        # run (the multi-threaded one drops messages at 1 kHz); the lean one, which reuses its
+        # wait set and calls the IMU callback without a Task (tank_slosh_ros/ros/executor.py).
         executor = LeanExecutor(batch=EXECUTOR_BATCH)
         executor.add_node(node)
         node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '

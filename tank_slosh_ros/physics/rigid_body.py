@@ -518,7 +518,7 @@ def _coriolis_times_nu(mass: Array, nu: Array) -> Array:
     return out
 
 
-def coriolis_matrix(M: ArrayLike, nu: ArrayLike) -> Array:  # noqa: N803 (Fossen's and PRODUCT.md's name)
+def coriolis_matrix(M: ArrayLike, nu: ArrayLike) -> Array:  # noqa: N803 (Fossen's name)
     """Coriolis-centripetal matrix ``C(ν)`` from a mass matrix (Fossen 2011 Thm. 3.2, eq. 3.46).
 
     With ``M = [[M11, M12], [M21, M22]]`` (3x3 blocks) and ``ν = [ν1, ν2]``::
@@ -598,7 +598,7 @@ def rigid_body_forces_components(m: float, r_g: ArrayLike, inertia_cg: ArrayLike
             + m[x_G(v̇ - w p + u r) - y_G(u̇ - v r + w q)]
 
     The paper's eq. (32) prints ``(I_x - I_y) q r`` and ``y_G(v̇ - u q + v p)`` in ``K``, and
-    ``x_G(ẇ - u q + u r)`` in ``M``; the lines above (as PHYSICS.md) are the correct ones.
+    ``x_G(ẇ - u q + u r)`` in ``M``; the lines above (docs/design_notes.md §5) are the correct ones.
 
     Args:
         m: Mass, kg (> 0).

@@ -9,7 +9,7 @@ rate ``ω = (p, q, r)`` (rad/s) and angular acceleration ``ω̇`` (rad/s²) in t
 Forces are those of the liquid **on the tank** (N; ``F_z = -m g`` at rest); moments are about the
 stated point, positive by the right-hand rule (N·m).
 
-The model (PHYSICS.md "Dynamic slosh", one way that meets all its requirements)
+The model (docs/design_notes.md §4, one way that meets all its requirements)
 -------------------------------------------------------------------------------
 Per compartment and per plane, the liquid of mass ``m`` is a fixed mass ``m_0`` at the point
 ``r_0`` rigidly attached to the tank plus a sloshing mass ``m_1 = m - m_0`` (the "bob") that slides
@@ -44,11 +44,11 @@ radius; e.g. Rawson & Tupper, *Basic Ship Theory*, 5th ed., 2001, ch. 4):
   which makes the linear model *identical* to the FEM's mechanical analogy: same ``m_0``, ``m_1``,
   pendulum length and hinge, hence the same lateral force **and roll moment** of mode 1 and the
   same roll excitation (reciprocity).  ``hinge='centre'`` puts ``m_0`` at the section centre
-  instead (``r_0 = 0``: the model recommended in PHYSICS.md); its effective hinge is then
+  instead (``r_0 = 0``: the model of docs/design_notes.md §4); its effective hinge is then
   ``(m/m_1) M_z``, 0.16 m above the FEM hinge for the half-full 2.4 m x 1.8 m ellipse.  Both are
   the same for a circle, where the hinge is the centre exactly (wall pressure acts through it): for
   circles ``z_h = 0`` is used exactly and the path is the circle ``|P| = g/ω_1²`` about the centre,
-  the linear pendulum of PHYSICS.md.  ``r_0`` is kept inside the section's height.
+  the linear pendulum of docs/design_notes.md §4.  ``r_0`` is kept inside the section's height.
 - Kinetic energy ``½ m_1 J(θ) θ̇²`` with ``J(θ) = |P'(θ)| / λ_1(θ)`` (lateral model): about
   the liquid at rest under a steady specific force ``f`` at the angle ``θ`` (a steady turn),
   linear potential-flow theory is the sloshing eigenproblem of the liquid under the *tilted*

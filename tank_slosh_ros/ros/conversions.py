@@ -1,6 +1,6 @@
 """ROS messages to estimator inputs, and estimator outputs to ROS messages.
 
-Units and frames (PRODUCT.md, "ROS interface"):
+Units and frames (README, "The ROS interface"):
 
 - ``sensor_msgs/Imu``: REP 145, specific force in m/s² (+g up at rest), angular velocity in
   rad/s, both in the IMU frame; the orientation is used only if ``orientation_covariance[0]``

@@ -1,6 +1,6 @@
 """``MonitorNode``: the live rollover monitor, a thin ROS 2 adapter over ``Estimator``.
 
-Topics (PRODUCT.md, "ROS interface"; all relative, so remappable, except ``/diagnostics``):
+Topics (README, "The ROS interface"; all relative, so remappable, except ``/diagnostics``):
 
 - in, sensor-data QoS: ``imu/data`` (``sensor_msgs/Imu``), ``steering_angle``
   (``std_msgs/Float64`` or ``sensor_msgs/JointState`` by ``steering.message``), ``odom``

@@ -1,4 +1,4 @@
-"""QoS profiles of the monitor node's topics (PRODUCT.md, "ROS interface").
+"""QoS profiles of the monitor node's topics (README, "The ROS interface").
 
 Inputs use the sensor-data profile (best effort, volatile, keep last), which matches any
 publisher: a reliable publisher is compatible with a best-effort subscriber, not the reverse.
