@@ -770,11 +770,11 @@ def locus_sloshing_mass_fraction(
 
     The dynamic model (docs/design_notes.md §4) runs the sloshing mass along the quasi-static
     C.G. locus scaled by ``m/m_1``; its radius of curvature ``(m/m_1) w³/(12A)`` (``w``
-    free-surface width, ``A`` liquid area, m) must equal the pendulum length ``g/ω_1²`` of the FEM first mode.  By the
-    sum rule (``mechanical_analogy``) this is ``Σ m_n l_n / (m l_1)``, slightly above
-    Abramson's ``m_1/m``: by ``π⁴/96 = 1.0147`` (1.5 %) for every rectangular tank, and exactly
-    equal for a circle only in the limit where mode 1 carries the whole sum (about 1 % above
-    at half fill).  Independent of ``g``.
+    free-surface width, ``A`` liquid area, m) must equal the pendulum length ``g/ω_1²`` of the
+    FEM first mode.  By the sum rule (``mechanical_analogy``) this is ``Σ m_n l_n / (m l_1)``,
+    slightly above Abramson's ``m_1/m``: by ``π⁴/96 = 1.0147`` (1.5 %) for every rectangular
+    tank, and exactly equal for a circle only in the limit where mode 1 carries the whole sum
+    (about 1 % above at half fill).  Independent of ``g``.
 
     Args:
         section: Tank section (see ``sloshing_frequencies``).
