@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._table import Row
+from tank_slosh_ros.commands.monitor import DEFAULT_EXECUTOR, EXECUTORS
 
 RATE = 1000.0
 SECONDS = 10.0
@@ -203,35 +204,48 @@ def _measure(command: list[str], seconds: float) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> list[Row]:
-    """Measure relay and monitor; ``argv`` may give the seconds per node (default 10)."""
+    """Measure the relay and the monitor on each executor; ``argv`` may give the seconds per
+    node (default 10)."""
     seconds = float(argv[0]) if argv else SECONDS
     python = sys.executable
-    relay = _measure([python, '-m', 'benchmarks.bench_node', 'relay'], seconds)
-    monitor = _measure([python, '-m', 'tank_slosh_ros.cli', 'monitor', '--params-file',
-                        str(CONFIG)], seconds)
+    results = {'relay': _measure([python, '-m', 'benchmarks.bench_node', 'relay'], seconds)}
+    for kind in EXECUTORS:
+        results[f'monitor {kind}'] = _measure(
+            [python, '-m', 'tank_slosh_ros.cli', 'monitor', '--executor', kind,
+             '--params-file', str(CONFIG)], seconds)
 
     load = os.getloadavg()[0]
     print(f'{RATE:.0f} Hz Imu stream for {seconds:g} s into each node (after {WARMUP:g} s '
           f'warm-up); latency = reception of slosh/wrench - Imu stamp; load average '
           f'{load:.1f} on {os.cpu_count()} CPUs (the pipeline needs about one free core)')
-    print(f'{"node":<10} {"sent":>7} {"pub Hz":>8} {"lost %":>7} {"p50 ms":>7} {"p99 ms":>7} '
+    print(f'{"node":<16} {"sent":>7} {"pub Hz":>8} {"lost %":>7} {"p50 ms":>7} {"p99 ms":>7} '
           f'{"max ms":>7} {"CPU µs/msg":>10} {"of it main thread":>17}')
-    for name, r in (('relay', relay), ('monitor', monitor)):
-        print(f'{name:<10} {r["sent"]:>7d} {r["rate"]:>8.0f} {100 * r["lost"]:>7.2f} '
+    for name, r in results.items():
+        print(f'{name:<16} {r["sent"]:>7d} {r["rate"]:>8.0f} {100 * r["lost"]:>7.2f} '
               f'{1e3 * r["p50"]:>7.2f} {1e3 * r["p99"]:>7.2f} {1e3 * r["max"]:>7.2f} '
               f'{1e6 * r["cpu_per_msg"]:>10.0f} {1e6 * r["main_cpu_per_msg"]:>17.0f}')
-    print('(the relay runs on rclpy\'s SingleThreadedExecutor, the monitor on its LeanExecutor; '
-          'the main thread spins the executor, the rest is Fast DDS\'s threads)')
-    return [
+    print("(the relay runs on rclpy's SingleThreadedExecutor, the monitor on each executor of "
+          "`tank-slosh monitor --executor`; the main thread spins the executor, the rest is "
+          "Fast DDS's threads)")
+    relay, monitor = results['relay'], results[f'monitor {DEFAULT_EXECUTOR}']
+    rows = [
         Row('node', f'monitor at 1 kHz: messages lost (load {load:.1f})',
             f'{100 * monitor["lost"]:.2f} %', f'relay {100 * relay["lost"]:.2f} %; target < 1 %'),
         Row('node', 'monitor IMU-to-wrench latency p50', f'{1e3 * monitor["p50"]:.2f} ms',
-            f'relay {1e3 * relay["p50"]:.2f} ms; target <= 1 ms'),
+            f'relay {1e3 * relay["p50"]:.2f} ms; target <= 1.2 x the relay'),
         Row('node', 'monitor IMU-to-wrench latency p99', f'{1e3 * monitor["p99"]:.2f} ms',
-            f'relay {1e3 * relay["p99"]:.2f} ms; target <= 5 ms'),
+            f'relay {1e3 * relay["p99"]:.2f} ms; target <= 1.2 x the relay'),
         Row('node', 'monitor CPU per IMU message', f'{1e6 * monitor["cpu_per_msg"]:.0f} µs',
             f'relay {1e6 * relay["cpu_per_msg"]:.0f} µs; 1000 µs = one core at 1 kHz'),
     ]
+    for kind in EXECUTORS:
+        if kind != DEFAULT_EXECUTOR:
+            r = results[f'monitor {kind}']
+            rows.append(Row('node', f'monitor CPU per IMU message, --executor {kind}',
+                            f'{r["cpu_per_msg"] / monitor["cpu_per_msg"]:.2f} x',
+                            f'{1e6 * r["cpu_per_msg"]:.0f} µs against the default '
+                            f'{DEFAULT_EXECUTOR}\'s, same run'))
+    return rows
 
 
 if __name__ == '__main__':

@@ -1,7 +1,8 @@
 """``LeanExecutor``: the monitor's parameter services, timers and shutdown on it, and the rclpy
 executor semantics it must keep (tasks, coroutines, guard conditions, entities that come and go).
 
-The other ``test_node*.py`` modules run the node on it too (``Harness`` defaults to it).
+The other ``test_node*.py`` modules run the node on rclpy's ``SingleThreadedExecutor``, the
+default of ``tank-slosh monitor``.
 """
 
 from __future__ import annotations
@@ -29,8 +30,7 @@ from tank_slosh_ros.ros.executor import LeanExecutor
 
 @pytest.fixture
 def harness() -> Iterator[Harness]:
-    h = Harness()
-    assert isinstance(h.executor, LeanExecutor)
+    h = Harness(executor=LeanExecutor)
     yield h
     h.close()
 
@@ -263,3 +263,68 @@ def test_spin_until_future_complete_times_out(bare):
     threading.Timer(0.1, future.set_result, args=(7,)).start()
     bare.executor.spin_until_future_complete(future, timeout_sec=5.0)
     assert future.result() == 7
+
+
+# -- the rclpy internals it is built on -------------------------------------------------------
+def test_rclpy_internals_that_lean_executor_relies_on():
+    """Each private rclpy name ``LeanExecutor`` uses, as of rclpy 7.1 (Jazzy; fenced below 8 in
+    ``requirements-ros.txt``).  A failure names the assumption that broke: the node still runs
+    on the default ``--executor single`` (rclpy's own), and ``ros/executor.py`` needs porting
+    before ``--executor lean`` can be offered again."""
+    import inspect
+
+    from rclpy.executors import Executor
+    from rclpy.guard_condition import GuardCondition
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.subscription import Subscription
+
+    broken = []
+
+    def expect(what: str, ok) -> None:
+        try:
+            if not ok():
+                broken.append(what)
+        except Exception as exc:  # an attribute gone, a signature changed
+            broken.append(f'{what} ({type(exc).__name__}: {exc})')
+
+    for name in ('add_subscription', 'add_timer', 'add_client', 'add_service',
+                 'add_guard_condition', 'clear_entities', 'wait', 'get_ready_entities'):
+        expect(f'_rclpy.WaitSet.{name}', lambda n=name: callable(getattr(_rclpy.WaitSet, n)))
+    expect('_rclpy.RCLError is an exception',
+           lambda: issubclass(_rclpy.RCLError, Exception))
+    expect('Executor._make_handler(entity, node, take_from_wait_list)',
+           lambda: list(inspect.signature(Executor._make_handler).parameters)[1:4]
+           == ['entity', 'node', 'take_from_wait_list'])
+    expect('Executor._take_timer(tmr)',
+           lambda: list(inspect.signature(Executor._take_timer).parameters)[1:] == ['tmr'])
+    expect('Subscription.CallbackType.MessageOnly',
+           lambda: Subscription.CallbackType.MessageOnly is not None)
+    context = Context()
+    rclpy.init(context=context, domain_id=free_domain())
+    try:
+        executor = Executor(context=context)
+        for name in ('_tasks', '_tasks_lock', '_context', '_is_shutdown', '_guard',
+                     '_sigint_gc'):
+            expect(f'Executor().{name}', lambda n=name: hasattr(executor, n))
+        expect('Executor()._tasks is a list', lambda: isinstance(executor._tasks, list))
+        expect('Executor()._guard is a GuardCondition',
+               lambda: isinstance(executor._guard, GuardCondition))
+        node = Node('internals', context=context)
+        sub = node.create_subscription(Float64, 'x', lambda m: None, 1)
+        timer = node.create_timer(1.0, lambda: None)
+        guard = node.create_guard_condition(lambda: None)
+        expect('Subscription._callback_type', lambda: sub._callback_type
+               is Subscription.CallbackType.MessageOnly)
+        expect('Subscription.handle.pointer is an int',
+               lambda: isinstance(sub.handle.pointer, int))
+        expect('Subscription.handle.take_message(msg_type, raw)',
+               lambda: callable(sub.handle.take_message))
+        expect('Timer.handle.call_timer', lambda: callable(timer.handle.call_timer))
+        expect('GuardCondition._executor_triggered is a bool',
+               lambda: isinstance(guard._executor_triggered, bool))
+        expect('Context.handle enters', lambda: hasattr(context.handle, '__enter__'))
+        node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert not broken, f'rclpy internals that LeanExecutor relies on changed: {broken}'

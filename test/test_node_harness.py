@@ -2,8 +2,9 @@
 
 Each ``Harness`` owns a private ``rclpy.context.Context`` on its own ROS domain, the node under
 test and a probe node on one single-threaded executor (docs/design_notes.md §7, trap 9) — by
-default the ``LeanExecutor`` that ``tank-slosh monitor`` spins the node on — with bounded spin
-loops.  No tests here: the ``test_node*.py`` modules use it.
+default rclpy's ``SingleThreadedExecutor``, which ``tank-slosh monitor`` spins the node on
+(``test_node_executor.py`` runs it on ``LeanExecutor``) — with bounded spin loops.  No tests
+here: the ``test_node*.py`` modules use it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
-from rclpy.executors import Executor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -106,7 +107,7 @@ class Harness:
                  config: Path | None = CONFIG, cli_args: list[str] | None = None,
                  use_sim_time: bool = False, prefix: str = '',
                  discover_imu: bool = True,
-                 executor: type[Executor] = LeanExecutor) -> None:
+                 executor: type[Executor] = SingleThreadedExecutor) -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=free_domain())
         values = dict(file_parameters(config)) if config is not None else {}

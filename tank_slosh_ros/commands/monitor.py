@@ -11,6 +11,7 @@ import math
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'process_age', 'run']
 
@@ -29,6 +30,10 @@ EXECUTOR_BATCH = 10
 """Messages the executor takes from a subscription per wait (``LeanExecutor``'s ``batch``): a
 backlog of IMU samples after a stall (a prediction, a marker array) drains without a wait per
 sample, and a timer waits for at most 10 samples' processing (~3 ms)."""
+EXECUTORS = ('single', 'lean')
+"""``--executor`` choices.  rclpy's ``EventsExecutor`` (``rclpy.experimental``, Jazzy) is not
+one: here it ran the node but did not end on SIGTERM (100 % CPU until killed)."""
+DEFAULT_EXECUTOR = 'single'
 _ROS_STANDARD = frozenset({'use_sim_time', 'start_type_description_service'})
 
 
@@ -37,6 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--params-file', type=Path, metavar='PATH',
                         help='ROS 2 parameter file of the vehicle (default: the shipped '
                              f'{DEFAULT_CONFIG})')
+    parser.add_argument('--executor', choices=EXECUTORS, default=DEFAULT_EXECUTOR,
+                        help="the executor that spins the node: single (rclpy's "
+                             'SingleThreadedExecutor) or lean '
+                             '(tank_slosh_ros.ros.executor.LeanExecutor, built on rclpy '
+                             f'internals) (default: {DEFAULT_EXECUTOR})')
     parser.add_argument('--ros-args', dest='ros_args', nargs=argparse.REMAINDER, default=[],
                         metavar='ARG',
                         help='ROS arguments, passed through: -r FROM:=TO, -p NAME:=VALUE, '
@@ -71,6 +81,17 @@ def check_parameter_file(path: Path) -> None:
                           + (f' (known: {", ".join(near)})' if near else ''))
 
 
+def make_executor(kind: str) -> Any:
+    """A new executor of ``kind`` (one of ``EXECUTORS``) on the default context."""
+    if kind == 'lean':
+        from tank_slosh_ros.ros.executor import LeanExecutor
+
+        return LeanExecutor(batch=EXECUTOR_BATCH)
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
 def process_age() -> float:
     """Seconds since this process started (Linux ``/proc``; NaN elsewhere)."""
     try:
@@ -84,7 +105,7 @@ def process_age() -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Spin the node on a ``LeanExecutor`` (single-threaded) until shutdown; return 0.
+    """Spin the node on the ``--executor`` (single-threaded) until shutdown; return 0.
 
     Raises:
         ConfigError: If the parameters do not describe a valid vehicle (exit status 2).
@@ -107,7 +128,6 @@ def run(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from tank_slosh_ros.ros.executor import LeanExecutor
     from tank_slosh_ros.ros.node import MonitorNode
 
     try:
@@ -124,9 +144,8 @@ def run(args: argparse.Namespace) -> int:
         gc.collect()
         gc.freeze()
         # docs/design_notes.md §7, trap 9: one single-threaded executor, held for the whole
-        # run (the multi-threaded one drops messages at 1 kHz); the lean one, which reuses its
-        # wait set and calls the IMU callback without a Task (tank_slosh_ros/ros/executor.py).
-        executor = LeanExecutor(batch=EXECUTOR_BATCH)
+        # run (the multi-threaded one drops messages at 1 kHz).
+        executor = make_executor(args.executor)
         executor.add_node(node)
         node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
                                f'started (imports, model build, kernel warm-up)')

@@ -873,35 +873,24 @@ def _wrench(
     s: _PlanarSlosh, theta: float, dtheta: float, ddtheta: float, f_u: float, f_z: float,
     w: float, w_dot: float,
 ) -> tuple[float, float, float]:
-    """``(F_u, F_z, M)`` of the liquid on the tank in the plane (module docstring, "Wrench")."""
+    """``(F_u, F_z, M)`` of the liquid on the tank in the plane, N, N, N·m.
+
+    Module docstring, "Wrench"; computed by ``_kernels.slosh_wrench``, its one implementation.
+    Without a sloshing mass the whole liquid is the fixed mass and no path is read; an empty
+    compartment gives zeros.
+    """
+    if s.mass == 0.0:
+        return 0.0, 0.0, 0.0
     y0, z0 = s.fixed_mass_position
-    if s.curve is None:
-        if s.mass == 0.0:
-            return 0.0, 0.0, 0.0
-        a_u = f_u - w_dot * z0 - w * w * y0
-        a_z = f_z + w_dot * y0 - w * w * z0
-        return (-s.mass * a_u, -s.mass * a_z,
-                -s.mass * (y0 * f_z - z0 * f_u + w_dot * (y0 * y0 + z0 * z0)))
-    u, z, du, dz, ddu, ddz = s.curve.eval(theta)
-    # a_1 - g_vec of the bob: f + Ω̇ J P - Ω² P + 2 Ω θ̇ J P' + P' θ̈ + P'' θ̇²,  J(u, z) = (-z, u)
-    t2 = dtheta * dtheta
-    x_u = f_u - w_dot * z - w * w * u - 2.0 * w * dtheta * dz + du * ddtheta + ddu * t2
-    x_z = f_z + w_dot * u - w * w * z + 2.0 * w * dtheta * du + dz * ddtheta + ddz * t2
-    m0, m1 = s.m0, s.m1
-    f0_u = f_u - w_dot * z0 - w * w * y0
-    f0_z = f_z + w_dot * y0 - w * w * z0
-    force_u = -m0 * f0_u - m1 * x_u
-    force_z = -m0 * f0_z - m1 * x_z
-    # moment: fixed mass, plus the bob's normal reaction N n̂ with n̂ = J P'/|P'|
-    q = du * du + dz * dz
-    normal = -dz * x_u + du * x_z  # (J P')·X
-    ratio, dratio = s.curve.inertia(theta)
-    internal = (ratio - 1.0) * q * ddtheta + (0.5 * dratio * q + (ratio - 1.0) * (
-        du * ddu + dz * ddz)) * t2  # -P'·X without damping (module docstring, "Wrench")
-    moment = -m0 * (y0 * f_z - z0 * f_u + w_dot * (y0 * y0 + z0 * z0)) - m1 * (
-        (u * du + z * dz) * normal - (u * dz - z * du) * internal
-    ) / q
-    return force_u, force_z, moment
+    table, m0, m1 = ((_NO_PATH, s.mass, 0.0) if s.curve is None
+                     else (s.curve._table, s.m0, s.m1))
+    return _kernels.slosh_wrench(table, 0, float(m0), float(m1), float(y0), float(z0),
+                                 float(theta), float(dtheta), float(ddtheta), float(f_u),
+                                 float(f_z), float(w), float(w_dot))
+
+
+_NO_PATH = np.zeros((1, 1, 3, 6))
+"""A path table for ``_kernels.slosh_wrench`` of a plane without a sloshing mass (not read)."""
 
 
 def _centroid(s: _PlanarSlosh, theta: float) -> tuple[float, float]:

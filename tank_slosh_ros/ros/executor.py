@@ -1,5 +1,9 @@
 """``LeanExecutor``: a single-threaded rclpy executor with a cheap path per message.
 
+Opt-in (``tank-slosh monitor --executor lean``): it is built on rclpy internals, each named and
+checked by ``test/test_node_executor.py::test_rclpy_internals_that_lean_executor_relies_on``
+(rclpy 7.1, Jazzy; fenced below 8).  The node's default is rclpy's ``SingleThreadedExecutor``.
+
 rclpy's ``SingleThreadedExecutor`` (Jazzy, ``rclpy/executors.py``) does this for every callback
 it runs: it walks every node's entity lists through ``can_execute`` filters, enters each handle
 in an ``ExitStack``, allocates a new ``rcl`` wait set, waits, looks each entity up in the ready

@@ -28,8 +28,8 @@ taken serialized (``raw=True``) and read with fixed-layout CDR (``conv.imu_sampl
 a message of another layout goes through rclpy's deserialiser, and bytes neither can read are
 a counted, logged ``imu`` error), and ``slosh/wrench``, ``rollover/ltr`` and ``rollover/ttr``
 are published as serialized bytes (``conv.WrenchBytes``, ``conv.float64_bytes``).
-``tank-slosh monitor`` spins the node on ``LeanExecutor`` (``tank_slosh_ros/ros/executor.py``),
-which keeps its wait set between waits and calls these callbacks without rclpy's ``Task``.
+``tank-slosh monitor`` spins the node on rclpy's ``SingleThreadedExecutor`` (``--executor lean``:
+``tank_slosh_ros/ros/executor.py``, which calls these callbacks without rclpy's ``Task``).
 
 Robustness: every callback is guarded.  An exception is caught, counted per input, shown in
 ``/diagnostics`` and logged at most every ``LOG_THROTTLE`` s per input; the node carries on.
@@ -285,7 +285,11 @@ class MonitorNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------
     def _guard(self, name: str, fn: Callable[..., None]) -> Callable[..., None]:
-        """``fn`` wrapped so that an exception is counted, reported and logged, not raised."""
+        """``fn`` wrapped so that an exception is counted, reported and logged, not raised.
+
+        Once the context is shut down (SIGINT or SIGTERM while a callback ran) an exception is
+        dropped: it is the closed context's, and a log line could not reach rosout either.
+        """
         counters = self._counters.get(name)
         logger = self._loggers[name]
 
@@ -293,6 +297,8 @@ class MonitorNode(Node):
             try:
                 fn(*args)
             except Exception as exc:  # a bad message or a bug must not stop the node
+                if not self.context.ok():
+                    return  # shutting down: a publication failed on the closed context
                 text = f'{type(exc).__name__}: {exc}' if not isinstance(
                     exc, TankSloshError | ValueError) else str(exc)
                 if isinstance(exc, EstimatorFailureError):
