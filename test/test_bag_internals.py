@@ -5,9 +5,9 @@ type store per set of definitions; ``bag/mcap_chunks.py`` reads an indexed MCAP 
 a time through rosbags' ``McapReader`` (its chunk index and file object); ``bag/mcap.py``'s
 ``ResultWriter`` packs records into rosbags' ``McapWriter`` state.  rosbags' public API offers
 none of these (its reader yields one message at a time, a Python loop per message; the chunk
-path is what lets a replay keep up with reading the bag, ``benchmarks/bench_replay.py``).  A failure here names the assumption that broke after an upgrade; the
-byte-for-byte test of the writer is ``test_bag_cdr.py::test_result_writer_writes_the_bytes_of
-_rosbags_writer``.
+path is what lets a replay keep up with reading the bag, ``benchmarks/bench_replay.py``).  A
+failure here names the assumption that broke after an upgrade.  The writer's bytes are checked
+against rosbags' own in ``test_bag_cdr.py``.
 """
 
 from __future__ import annotations
