@@ -540,3 +540,25 @@ def test_issue12_imu_before_steering_and_speed_raises_no_level(semitrailer):
             est.update_speed(t, u)
         levels.append(est.update_imu(sample(t, (0.0, a_y, G0), (0.0, 0.0, a_y / u))).level)
     assert all(lv == Level.OK for lv in levels)
+
+
+def test_issue12_a_state_gone_non_finite_restarts_and_is_an_error(semitrailer):
+    """Self-check: should the dynamic state ever hold a NaN (no input can put one there: the
+    checks above), the sample's outputs are refused, the state restarts from the next sample,
+    and the model's health is 'error' for ``_SELF_CHECK_HOLD`` s of stamp time, then 'ok'."""
+    est = Estimator(semitrailer)
+    f = turn_force(1.0, 0.0)
+    for k in range(1, 101):
+        assert est.update_imu(sample(k * 0.01, f, roll=0.0)) is not None
+    assert est.health()['model']['status'] == 'ok'
+    est._st[:] = math.nan      # what a defect in a kernel would leave behind
+    assert est.update_imu(sample(1.01, f, roll=0.0)) is None
+    assert counts(est)['non_finite_state'] == 1
+    for k in range(102, 110):
+        out = est.update_imu(sample(k * 0.01, f, roll=0.0))
+        assert out is not None and math.isfinite(out.ltr) and all(map(math.isfinite, out.wrench))
+    model = est.health()['model']
+    assert model['status'] == 'error' and 'non-finite at 1.010 s' in model['message']
+    for k in range(110, 700):
+        est.update_imu(sample(k * 0.01, f, roll=0.0))
+    assert est.health()['model']['status'] == 'ok'

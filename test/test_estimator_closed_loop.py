@@ -314,3 +314,32 @@ def test_issue12_a_bag_with_frozen_imu_stamps_is_no_result(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'accepted only 1 of the 500 IMU samples' in err[0]
     assert 'duplicate 499' in err[0]
+
+
+def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, monkeypatch):
+    """Self-check at the replay: a drive in which the estimator's state went non-finite (here
+    made so at the 200th sample, as a defect in a kernel would) fails with one line and a
+    non-zero status, and its summary.json says why, instead of a result that looks fine."""
+    import json
+
+    from tank_slosh_ros.cli import main
+
+    bag = tmp_path / 'drive'
+    write_drive(bag, duration=5.0, rate=100.0)
+    update = Estimator.update_imu
+    calls = [0]
+
+    def poisoned(self, sample):
+        calls[0] += 1
+        if calls[0] == 200:
+            self._st[:] = math.nan
+        return update(self, sample)
+
+    monkeypatch.setattr(Estimator, 'update_imu', poisoned)
+    out = tmp_path / 'o'
+    assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(out),
+                 '--no-plots']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "state went non-finite 1 times" in err[0]
+    summary = json.loads((out / 'drive' / 'summary.json').read_text())
+    assert 'non-finite' in json.dumps(summary)

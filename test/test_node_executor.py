@@ -86,6 +86,11 @@ def test_parameter_services_accept_and_reject(harness):
     assert harness.node.config.params['warning.hold_time'] == 0.7
     got = _call(harness, client.get_parameters(['warning.hold_time', 'warning.warn_ltr']))
     assert [v.double_value for v in got.values] == [0.7, 0.6]
+    # issue 12 item 6: a rate the timers cannot honour crashed the node; now refused with why
+    response = _call(harness, client.set_parameters([Parameter('node.status_rate',
+                                                               value=1e-10)]))
+    assert not response.results[0].successful
+    assert 'node.status_rate' in response.results[0].reason
     # IMU processing goes on through all of it.
     harness.stream(1.0, 1.1, 100.0)
     assert len(harness.got['slosh/wrench']) == 10

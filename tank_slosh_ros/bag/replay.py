@@ -242,6 +242,11 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
         raise NoEstimatesError(f'the estimator accepted only {len(rows)} of the {counts["imu"]} '
                                f'IMU samples (refused: {why}): too little to be a result',
                                counts=counts, health=health)
+    restarts = health.get('imu', {}).get('rejected', {}).get('non_finite_state', 0)
+    if restarts:
+        raise NoEstimatesError(f'the estimator\'s state went non-finite {restarts} times in '
+                               f'the drive (restarted each time): not a result to trust',
+                               counts=counts, health=health)
     ns = np.array(stamps, dtype=np.int64)
     return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
                         table=_columns(ns, rows, fills), changes=changes, counts=counts,
@@ -320,7 +325,10 @@ _MIN_ACCEPTED = 0.5
 
 
 class NoEstimatesError(BagError):
-    """The estimator accepted none, or too few, of a bag's IMU samples (``health`` says why).
+    """A drive that gives no result (``health`` says why).
+
+    The estimator accepted none, or too few, of the bag's IMU samples, or its state went
+    non-finite (and restarted) during the drive.
 
     Args:
         message: The one-line reason.

@@ -120,6 +120,10 @@ real (or the mounting changed), and the estimator must not lock itself out."""
 _REJECTED_IN_A_ROW = 10
 """Consecutive rejected IMU samples that make the IMU's health 'error'."""
 
+_SELF_CHECK_HOLD = 5.0
+"""How long the model's health stays 'error' after its state went non-finite and restarted,
+s of stamp time (a ``/diagnostics`` period or more, so that it is seen)."""
+
 _STEER_LIMIT = 1.0
 """Largest plausible road-wheel angle, rad (57°)."""
 
@@ -182,6 +186,7 @@ class Estimator:
         self._predictions = 0
         self._prediction_errors = 0
         self._model_error = ''
+        self._non_finite_stamp = -math.inf  # last restart after a non-finite state, s
         self._last_output: EstimatorOutput | None = None
         self._n_groups = len(vehicle.axle_groups)
         n_c = len(config.tank.compartments)
@@ -412,6 +417,7 @@ class Estimator:
         if not math.isfinite(sum(vals)):
             # a guard at the output: a state that went non-finite restarts from the next sample
             self._event('non_finite_state')
+            self._non_finite_stamp = stamp
             self._reject('non_finite_state', f'estimator state not finite at {stamp:.6f} s: '
                                              f'restarted')
             self.reset()
@@ -564,6 +570,9 @@ class Estimator:
         fresh = self.steering.fresh(now) and self.speed.fresh(now)
         if self._model_error:
             model = ('error', self._model_error)
+        elif now - self._non_finite_stamp <= _SELF_CHECK_HOLD:
+            model = ('error', f'estimator state went non-finite at {self._non_finite_stamp:.3f}'
+                              f' s and restarted from the next sample')
         elif self._accepted == 0:
             model = ('error' if self._received else 'missing',
                      'no IMU sample accepted: nothing estimated')
