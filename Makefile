@@ -25,8 +25,20 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# The physics and estimator tests once more on numba's pure-Python path (the kernels' source
+# run as Python) and on OpenBLAS's generic and Haswell kernels: results that hold on other
+# CPUs, not only on the code paths this host picks.  ~35 min on 2 cores.
+JIT_FREE := test/test_estimator.py test/test_estimator_parts.py test/test_rigid_body.py \
+	test/test_sections.py test/test_slosh.py test/test_roll_plane.py test/test_rollover.py \
+	test/test_simulate.py test/test_estimator_closed_loop.py test/test_estimator_glitches.py \
+	test/test_estimator_lever_arm.py test/test_estimator_liquid.py \
+	test/test_estimator_prediction.py test/test_estimator_scenarios.py test/test_modes.py
+
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ''
+	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q $(JIT_FREE)
+	OPENBLAS_CORETYPE=Prescott $(BIN)/python -m pytest -q
+	OPENBLAS_CORETYPE=Haswell $(BIN)/python -m pytest -q
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
