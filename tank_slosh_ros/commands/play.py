@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 @contextlib.contextmanager
-def _stop_on_signals() -> Iterator[threading.Event]:
+def stop_on_signals() -> Iterator[threading.Event]:
     """An event set by SIGINT or SIGTERM while inside the block (handlers restored after)."""
     stop = threading.Event()
     signals = [signal.SIGINT, signal.SIGTERM]
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     remap = parse_remaps(args.remap)
     say = (lambda *_a, **_k: None) if args.quiet else print
     with BagSource(args.bag, topics=args.topics, remap=remap) as source, \
-            _stop_on_signals() as stop:
+            stop_on_signals() as stop:
         context = Context()
         rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
         try:
