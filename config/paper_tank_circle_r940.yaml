@@ -1,6 +1,6 @@
 # The equal-area circle of the seed paper's Fig. 2: radius 0.94 m (area 2.776 m^2, 0.4 %
 # above the 2.2 m x 1.6 m ellipse's 2.765 m^2; the exact equal-area radius is 0.938 m).
-tank_slosh_monitor:
+/**:  # any node name and namespace (a launch file's namespace:=... included)
   ros__parameters:
     tank:
       section: circle

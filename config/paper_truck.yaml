@@ -13,7 +13,7 @@
 # Not given, chosen by us: the axle layout and wheelbase, heights, inertias, tyre stiffness and
 # cornering stiffness (values of a 9 t two-axle truck, see tank_semitrailer.yaml's sources); the
 # tank length 2.36 m, which makes the 4000 kg of water a 50 % fill.
-tank_slosh_monitor:
+/**:  # any node name and namespace (a launch file's namespace:=... included)
   ros__parameters:
     tank:
       section: ellipse

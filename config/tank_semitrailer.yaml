@@ -15,7 +15,7 @@
 #   [G92] Gillespie, "Fundamentals of vehicle dynamics", SAE 1992, ch. 9 (roll model).
 # In roll, tractor and semitrailer are one body (the fifth wheel taken as rigid in roll: the
 # usual roll-plane SRT model [W99 ch. 4]); in yaw they articulate at the fifth wheel.
-tank_slosh_monitor:
+/**:  # any node name and namespace (a launch file's namespace:=... included)
   ros__parameters:
     tank:
       section: modified_oval

@@ -43,6 +43,8 @@ def test_colcon_build_installs_the_monitor_and_the_configs(tmp_path: Path):
     assert shipped and installed == shipped
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE).is_file()
     assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
+    assert sorted(p.name for p in (prefix / 'share' / PACKAGE / 'launch').iterdir()) == [
+        'monitor.launch.py', 'monitor.launch.xml']
 
     # the installed script runs the installed copy of the package (not the checkout)
     site = next((prefix / 'lib').glob('python3*/site-packages'))

@@ -1,0 +1,131 @@
+"""``launch/monitor.launch.py`` and its XML twin, as far as a machine without ``launch`` allows.
+
+The PyPI ROS wheels have no ``launch`` / ``launch_ros`` (docs/design_notes.md §7), so the
+launch files are read here as source: the Python one with ``ast``, the XML one with
+ElementTree.  Both must declare the same arguments with the same defaults, start the console
+script ``monitor`` of this package with the remappings of its inputs, and the command line
+that ``launch_ros`` builds from them (executable, the ``arguments``, then ``--ros-args`` with
+the node name, namespace, parameter files and remappings) is run here for real.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64
+from test_node_harness import CONFIG, free_domain, imu_msg
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'launch'
+ARGUMENTS = {'params_file': 'config/tank_semitrailer.yaml', 'namespace': '',
+             'use_sim_time': 'false', 'imu_topic': 'imu/data',
+             'steering_topic': 'steering_angle', 'odom_topic': 'odom', 'log_level': 'info'}
+"""Each argument and its default (``params_file``: the end of its path)."""
+REMAPS = {'imu/data': 'imu_topic', 'steering_angle': 'steering_topic', 'odom': 'odom_topic'}
+
+
+def _python_launch() -> tuple[dict[str, str], dict[str, ast.expr]]:
+    """The declared arguments (name -> default as source text) and the Node's keywords."""
+    tree = ast.parse((LAUNCH / 'monitor.launch.py').read_text())
+    args, node = {}, {}
+    for call in ast.walk(tree):
+        if not isinstance(call, ast.Call) or not isinstance(call.func, ast.Name):
+            continue
+        keywords = {k.arg: k.value for k in call.keywords}
+        if call.func.id == 'DeclareLaunchArgument':
+            default = keywords['default_value']
+            args[ast.literal_eval(call.args[0])] = (
+                ast.literal_eval(default) if isinstance(default, ast.Constant)
+                else ast.unparse(default))
+        elif call.func.id == 'Node':
+            node = keywords
+    return args, node
+
+
+def test_python_and_xml_declare_the_same_arguments_and_defaults():
+    args, node = _python_launch()
+    assert set(args) == set(ARGUMENTS)
+    for name, default in ARGUMENTS.items():
+        if name == 'params_file':
+            assert "'config', 'tank_semitrailer.yaml'" in args[name]
+        else:
+            assert args[name] == default, name
+    assert ast.literal_eval(node['package']) == 'tank_slosh_ros'
+    assert ast.literal_eval(node['executable']) == 'monitor'
+    remaps = {ast.literal_eval(t.elts[0]): ast.literal_eval(t.elts[1].args[0])
+              for t in node['remappings'].elts}
+    assert remaps == REMAPS
+    xml = ET.parse(LAUNCH / 'monitor.launch.xml').getroot()
+    xml_args = {a.get('name'): a.get('default') for a in xml.iter('arg')}
+    assert set(xml_args) == set(ARGUMENTS)
+    for name, default in ARGUMENTS.items():
+        assert xml_args[name].endswith(default) if name == 'params_file' \
+            else xml_args[name] == default, name
+    (xml_node,) = xml.iter('node')
+    assert (xml_node.get('pkg'), xml_node.get('exec')) == ('tank_slosh_ros', 'monitor')
+    assert {r.get('from'): r.get('to') for r in xml_node.iter('remap')} == {
+        k: f'$(var {v})' for k, v in REMAPS.items()}
+    setup = (ROOT / 'setup.py').read_text()
+    assert "'monitor = tank_slosh_ros.cli:monitor_main'" in setup
+    assert "glob('launch/*.launch.*')" in setup          # installed to share/<pkg>/launch
+
+
+def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path):
+    """``namespace:=/truck1 imu_topic:=/sensors/imu log_level:=warn use_sim_time:=false``, as
+    launch_ros runs it: outputs under the namespace from the remapped IMU, exit 0 on SIGINT."""
+    domain = free_domain()
+    sim_time = tmp_path / 'use_sim_time.yaml'     # launch_ros writes a dict parameter so
+    sim_time.write_text('/**:\n  ros__parameters:\n    use_sim_time: false\n')
+    command = [sys.executable, '-m', 'tank_slosh_ros.cli', 'monitor',
+               '--ros-args', '--log-level', 'warn',                    # the Node's arguments
+               '--ros-args', '-r', '__node:=tank_slosh_monitor', '-r', '__ns:=/truck1',
+               '--params-file', str(CONFIG), '--params-file', str(sim_time),
+               '-r', 'imu/data:=/sensors/imu', '-r', 'steering_angle:=steering_angle',
+               '-r', 'odom:=odom']
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONUNBUFFERED': '1'}
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    got = []
+    try:
+        pub = probe.create_publisher(Imu, '/sensors/imu', qos_profile_sensor_data)
+        probe.create_subscription(Float64, '/truck1/rollover/ltr', got.append, 10)
+        end = time.monotonic() + 60.0
+        k = 0
+        while not got and time.monotonic() < end:
+            assert proc.poll() is None, proc.stdout.read()
+            if pub.get_subscription_count():
+                pub.publish(imu_msg(1.0 + 0.01 * k))
+                k += 1
+            executor.spin_once(timeout_sec=0.02)
+        assert got, 'no /truck1/rollover/ltr from /sensors/imu'
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=30)
+        output = proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+    assert code == 0, output
+    assert 'Traceback' not in output
+    assert '[INFO]' not in output                 # --log-level warn took effect
