@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tank_slosh_ros.commands.play import stop_on_signals
 
-__all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'run']
+__all__ = ['DESCRIPTION', 'HELP', 'NODE_TOPICS', 'add_arguments', 'run']
 
 HELP = 'record live topics (the node\'s inputs and outputs) into an MCAP bag'
 DESCRIPTION = (
@@ -24,14 +24,17 @@ DESCRIPTION = (
     'settings come from the environment (ROS_DOMAIN_ID) and --ros-args (remappings, '
     'namespace, use_sim_time).')
 
+NODE_TOPICS = ('imu/data', 'steering_angle', 'odom', 'fill_level', 'slosh/wrench',
+               'rollover/ltr', 'rollover/ttr', 'rollover/status', '/diagnostics')
+"""The monitor node's inputs and outputs (its markers left out: large, and drawn from the rest).
+Relative names resolve in the recorder's namespace, as the node's do in its own."""
+
 POLL = 0.5
 """Interval at which the graph is searched for publishers of topics not yet subscribed, s."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``tank-slosh record``."""
-    from tank_slosh_ros.ros.recorder import NODE_TOPICS
-
     parser.add_argument('--out', type=Path, required=True, metavar='BAG',
                         help='the bag folder to create (must not exist)')
     parser.add_argument('--topics', nargs='+', default=list(NODE_TOPICS), metavar='TOPIC',

@@ -27,12 +27,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from tank_slosh_ros.errors import TankSloshError
 from tank_slosh_ros.playback.player import message_class
 
-__all__ = ['NODE_TOPICS', 'RecordError', 'Recorder']
-
-NODE_TOPICS = ('imu/data', 'steering_angle', 'odom', 'fill_level', 'slosh/wrench',
-               'rollover/ltr', 'rollover/ttr', 'rollover/status', '/diagnostics')
-"""The monitor node's inputs and outputs (its markers left out: large, and drawn from the rest).
-Relative names resolve in the recorder's namespace, as the node's do in its own."""
+__all__ = ['RecordError', 'Recorder']
 
 DEPTH = 1000
 """History depth of each subscription (a burst between two spins is not dropped)."""
