@@ -16,9 +16,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 from test_node_harness import CONFIG, G, free_domain, imu_msg, odom_msg
@@ -36,7 +35,7 @@ def _record(args: list[str], domain: int) -> subprocess.Popen:
 def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
     """A 2 s drive (IMU at 100 Hz best effort, steering and odometry reliable at 20 Hz)
     published while ``record`` runs; the signal ends it with status 0 and a bag whose
-    messages are the published bytes, with their definitions, that ``replay`` takes."""
+    messages are the published ones, with their definitions, that ``replay`` takes."""
     domain = free_domain()
     out = tmp_path / 'drive'
     proc = _record(['--out', str(out), '--topics', 'imu/data', 'steering_angle', 'odom',
@@ -46,7 +45,9 @@ def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
     probe = Node('probe', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
-    sent: dict[str, list[bytes]] = {'/imu/data': [], '/steering_angle': [], '/odom': []}
+    # the messages as sent; compared after deserialising (CDR leaves its alignment padding
+    # unspecified: serialize_message's holds stray bytes where the wire's holds zeros)
+    sent: dict[str, list] = {'/imu/data': [], '/steering_angle': [], '/odom': []}
     try:
         imu = probe.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         steer = probe.create_publisher(Float64, 'steering_angle', QoSProfile(depth=10))
@@ -59,13 +60,13 @@ def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
             t = 1.0 + 0.01 * k
             msg = imu_msg(t, f=(0.0, 1.0, G), w=(0.0, 0.0, 0.1))
             imu.publish(msg)
-            sent['/imu/data'].append(serialize_message(msg))
+            sent['/imu/data'].append(msg)
             if k % 5 == 0:
                 s, o = Float64(data=0.01), odom_msg(t, 10.0)
                 steer.publish(s)
                 odom.publish(o)
-                sent['/steering_angle'].append(serialize_message(s))
-                sent['/odom'].append(serialize_message(o))
+                sent['/steering_angle'].append(s)
+                sent['/odom'].append(o)
             executor.spin_once(timeout_sec=0.01)
         time.sleep(0.5)
         proc.send_signal(sig)
@@ -81,19 +82,20 @@ def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
     assert 'Traceback' not in stderr
     assert f'wrote {out}' in stdout and '/rollover/ltr  x0  (no publisher seen)' in stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ['drive']   # no temporary left
+    kinds = {'/imu/data': Imu, '/steering_angle': Float64, '/odom': Odometry}
     with AnyReader([out]) as reader:
         assert {c.topic for c in reader.connections} == set(sent)
         assert all(c.msgdef.data for c in reader.connections)           # definitions embedded
-        got: dict[str, list[bytes]] = {t: [] for t in sent}
+        got: dict[str, list] = {t: [] for t in sent}
         for conn, _, raw in reader.messages():
-            got[conn.topic].append(bytes(raw))
+            got[conn.topic].append(deserialize_message(bytes(raw), kinds[conn.topic]))
     assert got['/steering_angle'] == sent['/steering_angle']            # reliable: all
     assert got['/odom'] == sent['/odom']
     imu_got = got['/imu/data']                                          # best effort: in order
     assert len(imu_got) >= 0.95 * len(sent['/imu/data'])
-    assert all(raw in sent['/imu/data'] for raw in imu_got)
-    store = get_typestore(Stores.ROS2_JAZZY)
-    assert store.deserialize_cdr(imu_got[0], 'sensor_msgs/msg/Imu').linear_acceleration.y == 1.0
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in imu_got]
+    assert stamps == sorted(stamps)
+    assert all(m in sent['/imu/data'] for m in imu_got)
     assert main(['replay', str(out), '--config', str(CONFIG), '--out', str(tmp_path / 'r'),
                  '--no-plots']) == 0
 
