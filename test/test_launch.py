@@ -19,14 +19,10 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
-from test_node_harness import CONFIG, free_domain, imu_msg
+from test_node_harness import CONFIG, free_domain, imu_msg, probe_beside
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch'
@@ -98,13 +94,8 @@ def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path):
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONUNBUFFERED': '1'}
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    probe = Node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
     got = []
-    try:
+    with probe_beside(proc, domain) as (probe, executor):
         pub = probe.create_publisher(Imu, '/sensors/imu', qos_profile_sensor_data)
         probe.create_subscription(Float64, '/truck1/rollover/ltr', got.append, 10)
         end = time.monotonic() + 60.0
@@ -119,13 +110,6 @@ def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path):
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
         output = proc.stdout.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
     assert code == 0, output
     assert 'Traceback' not in output
     assert '[INFO]' not in output                 # --log-level warn took effect

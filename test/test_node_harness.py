@@ -9,12 +9,14 @@ here: the ``test_node*.py`` modules use it.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import random
+import subprocess
 import time
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +53,27 @@ def free_domain() -> int:
     """A ROS domain id for one test: random in 1..101, the ids whose Fast DDS ports stay below
     Linux's ephemeral range (0 is everyone's default; the node benchmark uses 215..232)."""
     return random.Random(os.getpid() * 1_000_003 + time.monotonic_ns()).randint(1, 101)
+
+
+@contextlib.contextmanager
+def probe_beside(proc: subprocess.Popen, domain: int) -> Iterator[tuple[Node, Executor]]:
+    """A probe node and its executor on ROS domain ``domain`` beside the process ``proc``
+    (a command under test on that domain); on leaving, ``proc`` is killed if still running
+    and the probe's context shut down."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    try:
+        yield probe, executor
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
 
 
 def imu_msg(stamp: float, *, f: Iterable[float] = (0.0, 0.0, G),

@@ -13,14 +13,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
-from test_node_harness import CONFIG, free_domain, imu_msg
+from test_node_harness import CONFIG, free_domain, imu_msg, probe_beside
 
 from tank_slosh_ros.cli import main
 
@@ -42,20 +40,8 @@ def _monitor_and_probe(args: list[str]) -> Iterator[tuple[subprocess.Popen, Node
     """A ``tank-slosh monitor`` process and a probe node on its own ROS domain."""
     domain = free_domain()
     proc = _monitor(args, domain)
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    probe = Node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    try:
+    with probe_beside(proc, domain) as (probe, executor):
         yield proc, probe, executor
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def _wait_for_subscribers(proc: subprocess.Popen, executor: SingleThreadedExecutor,

@@ -10,17 +10,13 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
-from test_node_harness import CONFIG, G, free_domain, imu_msg, odom_msg
+from test_node_harness import CONFIG, G, free_domain, imu_msg, odom_msg, probe_beside
 
 from tank_slosh_ros.cli import main
 
@@ -40,15 +36,10 @@ def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
     out = tmp_path / 'drive'
     proc = _record(['--out', str(out), '--topics', 'imu/data', 'steering_angle', 'odom',
                     'rollover/ltr'], domain)
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    probe = Node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
     # the messages as sent; compared after deserialising (CDR leaves its alignment padding
     # unspecified: serialize_message's holds stray bytes where the wire's holds zeros)
     sent: dict[str, list] = {'/imu/data': [], '/steering_angle': [], '/odom': []}
-    try:
+    with probe_beside(proc, domain) as (probe, executor):
         imu = probe.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         steer = probe.create_publisher(Float64, 'steering_angle', QoSProfile(depth=10))
         odom = probe.create_publisher(Odometry, 'odom', QoSProfile(depth=10))
@@ -71,13 +62,6 @@ def test_record_until_a_signal_then_replay_reads_the_bag(tmp_path: Path, sig):
         time.sleep(0.5)
         proc.send_signal(sig)
         stdout, stderr = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
     assert proc.returncode == 0, stderr
     assert 'Traceback' not in stderr
     assert f'wrote {out}' in stdout and '/rollover/ltr  x0  (no publisher seen)' in stdout
