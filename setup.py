@@ -20,6 +20,8 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.*')),
+        # ``ros2 run tank_slosh_ros monitor`` after colcon: package-private, never on PATH
+        ('lib/tank_slosh_ros', ['scripts/monitor']),
     ],
     python_requires='>=3.10',
     install_requires=[
@@ -55,7 +57,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tank-slosh = tank_slosh_ros.cli:main',
-            'monitor = tank_slosh_ros.cli:monitor_main',
+            'tank_slosh_monitor = tank_slosh_ros.cli:monitor_main',
         ],
     },
 )

@@ -8,9 +8,13 @@ Arguments (``name:=value``):
 - ``use_sim_time``: run on ``/clock`` (default ``false``);
 - ``imu_topic``, ``steering_topic``, ``odom_topic``: where the inputs come from (defaults: the
   node's own names, ``imu/data``, ``steering_angle``, ``odom``);
-- ``log_level``: ``debug``, ``info``, ``warn``, ``error`` (default ``info``).
+- ``log_level``: ``debug``, ``info``, ``warn``, ``error`` (default ``info``);
+- ``lifecycle``: run the managed (lifecycle) node, brought up through
+  ``<node>/change_state`` (default ``false``: a plain node, active at once);
+- ``autostart``: with ``lifecycle``, configure and activate at once instead of waiting for a
+  lifecycle manager (default ``true``).
 
-The node is the console script ``monitor`` (``tank-slosh monitor``); the XML twin
+The node is the executable ``monitor`` of the package (``tank-slosh monitor``); the XML twin
 ``monitor.launch.xml`` takes the same arguments.  ``test/test_launch.py`` checks that both
 declare these with these defaults, and runs the command line they build.
 """
@@ -45,6 +49,10 @@ def generate_launch_description():
                               description='speed input (nav_msgs/Odometry or TwistStamped)'),
         DeclareLaunchArgument('log_level', default_value='info',
                               description='debug, info, warn or error'),
+        DeclareLaunchArgument('lifecycle', default_value='false',
+                              description='run the managed (lifecycle) node'),
+        DeclareLaunchArgument('autostart', default_value='true',
+                              description='with lifecycle: configure and activate at once'),
         Node(
             package='tank_slosh_ros',
             executable='monitor',
@@ -57,6 +65,8 @@ def generate_launch_description():
             remappings=[('imu/data', LaunchConfiguration('imu_topic')),
                         ('steering_angle', LaunchConfiguration('steering_topic')),
                         ('odom', LaunchConfiguration('odom_topic'))],
-            arguments=['--ros-args', '--log-level', LaunchConfiguration('log_level')],
+            arguments=['--lifecycle', LaunchConfiguration('lifecycle'),
+                       '--autostart', LaunchConfiguration('autostart'),
+                       '--ros-args', '--log-level', LaunchConfiguration('log_level')],
         ),
     ])

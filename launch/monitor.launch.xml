@@ -11,8 +11,13 @@
   <arg name="odom_topic" default="odom"
        description="speed input (nav_msgs/Odometry or TwistStamped)"/>
   <arg name="log_level" default="info" description="debug, info, warn or error"/>
+  <arg name="lifecycle" default="false"
+       description="run the managed (lifecycle) node: configure and activate through change_state"/>
+  <arg name="autostart" default="true"
+       description="with lifecycle: configure and activate at once, without a lifecycle manager"/>
   <node pkg="tank_slosh_ros" exec="monitor" name="tank_slosh_monitor" namespace="$(var namespace)"
-        output="screen" args="--ros-args --log-level $(var log_level)">
+        output="screen"
+        args="--lifecycle $(var lifecycle) --autostart $(var autostart) --ros-args --log-level $(var log_level)">
     <param from="$(var params_file)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>
     <remap from="imu/data" to="$(var imu_topic)"/>

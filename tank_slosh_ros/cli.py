@@ -55,7 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def monitor_main(argv: Sequence[str] | None = None) -> int:
-    """Entry point ``monitor`` (``ros2 run tank_slosh_ros monitor``)."""
+    """Console script ``tank_slosh_monitor``; ``scripts/monitor`` after colcon (``ros2 run``)."""
     return main(['monitor', *(sys.argv[1:] if argv is None else argv)])
 
 

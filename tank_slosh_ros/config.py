@@ -298,10 +298,24 @@ MONITOR_PARAMETERS: tuple[Param, ...] = (
           'Hz', 0.1, 1000.0),
     Param('node.diagnostics_rate', _D, 1.0, 'Rate of /diagnostics', 'Hz', 0.1, 100.0),
     Param('node.marker_rate', _D, 10.0, 'Rate of slosh/markers', 'Hz', 0.1, 100.0),
+    Param('node.hardware_id', 'string', '', 'hardware_id of every status the node publishes '
+          "('': the parameter file's name without .yaml, the vehicle's name)"),
+    Param('node.imu_rate', _DA, [50.0, 1000.0], 'Expected imu/data rate [min, max]: outside '
+          'it by more than 10 % its topic status is WARN, with no message in its window ERROR '
+          "(diagnostic_updater's FrequencyStatus)", 'Hz', 0.0, 1e5),
+    Param('node.steering_rate', _DA, [5.0, 200.0], 'Expected steering_angle rate [min, max] '
+          '(as node.imu_rate)', 'Hz', 0.0, 1e5),
+    Param('node.speed_rate', _DA, [5.0, 200.0], 'Expected odom rate [min, max] (as '
+          'node.imu_rate)', 'Hz', 0.0, 1e5),
+    Param('node.stamp_delay', _DA, [-1.0, 5.0], 'Accepted receive time (node clock) minus '
+          'header stamp [min, max]: outside it the topic status is ERROR '
+          "(diagnostic_updater's TimeStampStatus and its defaults)", 's', -1e6, 1e6),
 )
 """Sensor mounting, estimator, warning and node parameters (all optional, with defaults)."""
 
 _VECTOR3 = ('imu.rotation', 'imu.position')
+_RANGES = ('node.imu_rate', 'node.steering_rate', 'node.speed_rate', 'node.stamp_delay')
+"""``[min, max]`` pairs."""
 
 PARAMETERS: tuple[Param, ...] = (TANK_PARAMETERS + VEHICLE_PARAMETERS + TRAILER_PARAMETERS
                                  + MONITOR_PARAMETERS)
@@ -382,11 +396,25 @@ class WarningSettings:
 
 @dataclass(frozen=True)
 class NodeSettings:
-    """Publication rates of the node (``node.*``), Hz."""
+    """Publication rates (Hz) and diagnostics windows of the node (``node.*``).
+
+    Attributes:
+        status_rate: Rate of ``rollover/status`` besides every level change, Hz.
+        diagnostics_rate: Rate of ``/diagnostics``, Hz.
+        marker_rate: Rate of ``slosh/markers``, Hz.
+        hardware_id: ``hardware_id`` of the statuses ('': the parameter file's stem).
+        imu_rate, steering_rate, speed_rate: Expected ``(min, max)`` rate of each input, Hz.
+        stamp_delay: Accepted ``(min, max)`` receive time minus header stamp, s.
+    """
 
     status_rate: float
     diagnostics_rate: float
     marker_rate: float
+    hardware_id: str
+    imu_rate: tuple[float, float]
+    steering_rate: tuple[float, float]
+    speed_rate: tuple[float, float]
+    stamp_delay: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -402,7 +430,8 @@ class MonitorSettings:
 
 
 def _group(cls: type, p: Mapping[str, Any], prefix: str) -> Any:
-    return cls(**{name: (tuple(p[f'{prefix}.{name}']) if f'{prefix}.{name}' in _VECTOR3
+    return cls(**{name: (tuple(p[f'{prefix}.{name}'])
+                         if f'{prefix}.{name}' in (*_VECTOR3, *_RANGES)
                          else p[f'{prefix}.{name}'])
                   for name in cls.__dataclass_fields__})
 
@@ -412,7 +441,8 @@ def settings_from_parameters(p: Mapping[str, Any], where: str = '<parameters>'
     """Build the typed settings from validated parameters and check them against each other.
 
     Raises:
-        ConfigError: If a vector does not have 3 items or the warning thresholds are not
+        ConfigError: If a vector does not have 3 items, a ``[min, max]`` pair is not one, or
+            the warning thresholds are not
             ordered (``warn_ltr < error_ltr``, ``warn_ttr > error_ttr``, hysteresis below
             ``warn_ltr``).
 
@@ -420,6 +450,10 @@ def settings_from_parameters(p: Mapping[str, Any], where: str = '<parameters>'
     for name in _VECTOR3:
         if len(p[name]) != 3:
             raise ConfigError(f'{where}: {name} must have 3 items, got {len(p[name])}')
+    for name in _RANGES:
+        if len(p[name]) != 2 or p[name][0] > p[name][1]:
+            raise ConfigError(f'{where}: {name} must be [min, max] with min <= max, got '
+                              f'{p[name]}')
     w = p
     if not w['warning.warn_ltr'] < w['warning.error_ltr']:
         raise ConfigError(f'{where}: warning.warn_ltr ({w["warning.warn_ltr"]}) must be below '
@@ -459,6 +493,17 @@ class Config:
     def settings(self) -> MonitorSettings:
         """The typed sensor, estimator, warning and node settings (``imu.*`` ... ``node.*``)."""
         return settings_from_parameters(self.params, str(self.path))
+
+    @property
+    def hardware_id(self) -> str:
+        """``hardware_id`` of the statuses (the vehicle's name).
+
+        ``node.hardware_id``, else the parameter file's name without ``.yaml``, else the
+        node's name.
+        """
+        named = str(self.params.get('node.hardware_id') or '')
+        return named or (self.path.stem if self.path.suffix in ('.yaml', '.yml')
+                         else NODE_NAME)
 
     def require_vehicle(self) -> Vehicle:
         """The vehicle, or ``ConfigError`` if the file describes a tank only."""

@@ -200,12 +200,16 @@ def test_readers_take_only_what_rosbags_takes(msgtype, read):
 def test_writers_give_rosbags_bytes():
     rng = random.Random(3)
     for frame in FRAMES:
-        encoder = cdr.WrenchEncoder(frame)
+        encoder = cdr.StampedDoublesEncoder(frame, 6)
+        state = cdr.StampedDoublesEncoder(frame, 3)
         for _ in range(5):
             stamp = _stamp(rng)
             force, torque = [_value(rng) for _ in range(3)], [_value(rng) for _ in range(3)]
             msg = F.wrench_stamped(stamp, frame, force, torque)
-            assert encoder.encode(stamp, force, torque) == _raw(msg, topics.WRENCH_STAMPED)
+            assert encoder.encode(stamp, force + torque) == _raw(msg, topics.WRENCH_STAMPED)
+            vec = STORE.types[topics.VECTOR3_STAMPED](
+                header=msg.header, vector=STORE.types['geometry_msgs/msg/Vector3'](*force))
+            assert state.encode(stamp, force) == _raw(vec, topics.VECTOR3_STAMPED)
     for value in SPECIAL:
         assert cdr.encode_float64(value) == _raw(F.float64(value), topics.FLOAT64)
     t = STORE.types

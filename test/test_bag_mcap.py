@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader
 from test_bag_helpers import CONFIG, synth_bag
 
 from tank_slosh_ros.bag import mcap_chunks, topics
-from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_float64, encode_float64_many
+from tank_slosh_ros.bag.cdr import StampedDoublesEncoder, encode_float64, encode_float64_many
 from tank_slosh_ros.bag.mcap_chunks import Chunk, message_records
 from tank_slosh_ros.bag.typestore import BagError
 from tank_slosh_ros.cli import main
@@ -211,9 +211,11 @@ finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
 def test_block_encoders_give_the_bytes_of_the_message_encoders(rows, frame):
     ns = np.array([r[0] for r in rows], dtype=np.int64)
     values = np.array([r[1] for r in rows], dtype=float)
-    encoder = WrenchEncoder(frame)
+    encoder, state = StampedDoublesEncoder(frame, 6), StampedDoublesEncoder(frame, 3)
     wrench = encoder.encode_many(ns, values[:, :6])
+    states = state.encode_many(ns, values[:, 5:8])
     floats = encode_float64_many(values[:, 6])
     for i, (stamp, v) in enumerate(rows):
-        assert wrench[i].tobytes() == encoder.encode(stamp, v[:3], v[3:6])
+        assert wrench[i].tobytes() == encoder.encode(stamp, v[:6])
+        assert states[i].tobytes() == state.encode(stamp, v[5:8])
         assert floats[i].tobytes() == encode_float64(v[6])

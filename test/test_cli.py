@@ -72,3 +72,14 @@ def test_figures_6_to_8_follow_the_papers_trends(tmp_path):
     for name in ('fig7_forces_vs_time', 'fig8_forces_vs_time'):
         assert (tmp_path / f'{name}.png').stat().st_size > 10_000
         assert (tmp_path / f'{name}.csv').stat().st_size > 10_000
+
+
+def test_issue16_console_scripts_cannot_collide():
+    """pip puts ``tank-slosh`` and ``tank_slosh_monitor`` on PATH, no generic ``monitor``
+    (that one lives in ``lib/tank_slosh_ros`` for ``ros2 run``)."""
+    from importlib.metadata import distribution
+
+    scripts = {e.name for e in distribution('tank_slosh_ros').entry_points
+               if e.group == 'console_scripts'}
+    assert scripts == {'tank-slosh', 'tank_slosh_monitor'}
+    assert not (Path(sys.executable).parent / 'monitor').exists()

@@ -36,8 +36,11 @@ def test_colcon_build_installs_the_monitor_and_the_configs(tmp_path: Path):
     assert f'Finished <<< {PACKAGE}' in build.stdout
 
     prefix = ws / 'install' / PACKAGE
-    monitor = prefix / 'lib' / PACKAGE / 'monitor'
+    monitor = prefix / 'lib' / PACKAGE / 'monitor'     # ros2 run tank_slosh_ros monitor
     assert monitor.is_file() and os.access(monitor, os.X_OK)
+    console = prefix / 'lib' / PACKAGE / 'tank_slosh_monitor'
+    assert console.is_file() and os.access(console, os.X_OK)
+    assert not (prefix / 'bin' / 'monitor').exists()
     shipped = sorted(p.name for p in (ROOT / 'config').glob('*.yaml'))
     installed = sorted(p.name for p in (prefix / 'share' / PACKAGE / 'config').glob('*.yaml'))
     assert shipped and installed == shipped
@@ -48,7 +51,9 @@ def test_colcon_build_installs_the_monitor_and_the_configs(tmp_path: Path):
 
     # the installed script runs the installed copy of the package (not the checkout)
     site = next((prefix / 'lib').glob('python3*/site-packages'))
-    env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix))
+    # as a sourced workspace: python3 on PATH is the one ROS runs on (monitor's shebang)
+    env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix),
+               PATH=f'{Path(sys.executable).parent}{os.pathsep}{os.environ["PATH"]}')
     probe = subprocess.run(
         [sys.executable, '-c', 'import tank_slosh_ros, ament_index_python.packages as a; '
          'print(tank_slosh_ros.__file__); print(a.get_package_share_directory('
@@ -61,3 +66,4 @@ def test_colcon_build_installs_the_monitor_and_the_configs(tmp_path: Path):
                          text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     assert 'usage: tank-slosh monitor' in run.stdout and '--params-file' in run.stdout
+    assert '--lifecycle' in run.stdout

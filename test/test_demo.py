@@ -189,8 +189,9 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
     logged = np.array([t for t, _ in heads])
     stamps = np.array([s.sec * 1_000_000_000 + s.nanosec for _, s in heads])
     assert set(counts) == {'/rollover/status', '/rollover/ltr', '/rollover/ttr',
-                           '/slosh/wrench'}
-    assert counts['/slosh/wrench'] == counts['/rollover/ltr'] == counts['/rollover/ttr'] > 0
+                           '/rollover/state', '/slosh/wrench'}
+    assert counts['/slosh/wrench'] == counts['/rollover/ltr'] == counts['/rollover/ttr'] \
+        == counts['/rollover/state'] > 0
     # logged on the drive's clock: each wrench at its receive time less the median latency,
     # so log - stamp has median 0 (a wall-clock log would be years off, a wrong drive origin
     # seconds), in receive order.  How far single messages stray from the median is the live

@@ -15,20 +15,18 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from rclpy.qos import qos_profile_sensor_data
-from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64
-from test_node_harness import CONFIG, free_domain, imu_msg, probe_beside
+import pytest
+from test_node_harness import CONFIG, await_outputs, free_domain, probe_beside
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch'
 ARGUMENTS = {'params_file': 'config/tank_semitrailer.yaml', 'namespace': '',
              'use_sim_time': 'false', 'imu_topic': 'imu/data',
-             'steering_topic': 'steering_angle', 'odom_topic': 'odom', 'log_level': 'info'}
+             'steering_topic': 'steering_angle', 'odom_topic': 'odom', 'log_level': 'info',
+             'lifecycle': 'false', 'autostart': 'true'}
 """Each argument and its default (``params_file``: the end of its path)."""
 REMAPS = {'imu/data': 'imu_topic', 'steering_angle': 'steering_topic', 'odom': 'odom_topic'}
 
@@ -74,19 +72,29 @@ def test_python_and_xml_declare_the_same_arguments_and_defaults():
     assert (xml_node.get('pkg'), xml_node.get('exec')) == ('tank_slosh_ros', 'monitor')
     assert {r.get('from'): r.get('to') for r in xml_node.iter('remap')} == {
         k: f'$(var {v})' for k, v in REMAPS.items()}
+    assert [ast.literal_eval(a) if isinstance(a, ast.Constant) else ast.unparse(a)
+            for a in node['arguments'].elts] == [
+        '--lifecycle', "LaunchConfiguration('lifecycle')", '--autostart',
+        "LaunchConfiguration('autostart')", '--ros-args', '--log-level',
+        "LaunchConfiguration('log_level')"]
+    assert xml_node.get('args') == ('--lifecycle $(var lifecycle) --autostart $(var autostart) '
+                                    '--ros-args --log-level $(var log_level)')
     setup = (ROOT / 'setup.py').read_text()
-    assert "'monitor = tank_slosh_ros.cli:monitor_main'" in setup
+    assert "('lib/tank_slosh_ros', ['scripts/monitor'])" in setup  # ros2 run ... monitor
     assert "glob('launch/*.launch.*')" in setup          # installed to share/<pkg>/launch
 
 
-def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path):
-    """``namespace:=/truck1 imu_topic:=/sensors/imu log_level:=warn use_sim_time:=false``, as
-    launch_ros runs it: outputs under the namespace from the remapped IMU, exit 0 on SIGINT."""
+@pytest.mark.parametrize('lifecycle', ['false', 'true'])
+def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path, lifecycle: str):
+    """``namespace:=/truck1 imu_topic:=/sensors/imu log_level:=warn use_sim_time:=false``
+    (``lifecycle:=true``: the managed node, autostarted), as launch_ros runs it: outputs under
+    the namespace from the remapped IMU, exit 0 on SIGINT."""
     domain = free_domain()
     sim_time = tmp_path / 'use_sim_time.yaml'     # launch_ros writes a dict parameter so
     sim_time.write_text('/**:\n  ros__parameters:\n    use_sim_time: false\n')
     command = [sys.executable, '-m', 'tank_slosh_ros.cli', 'monitor',
-               '--ros-args', '--log-level', 'warn',                    # the Node's arguments
+               '--lifecycle', lifecycle, '--autostart', 'true',        # the Node's arguments
+               '--ros-args', '--log-level', 'warn',
                '--ros-args', '-r', '__node:=tank_slosh_monitor', '-r', '__ns:=/truck1',
                '--params-file', str(CONFIG), '--params-file', str(sim_time),
                '-r', 'imu/data:=/sensors/imu', '-r', 'steering_angle:=steering_angle',
@@ -94,19 +102,9 @@ def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path):
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONUNBUFFERED': '1'}
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
-    got = []
     with probe_beside(proc, domain) as (probe, executor):
-        pub = probe.create_publisher(Imu, '/sensors/imu', qos_profile_sensor_data)
-        probe.create_subscription(Float64, '/truck1/rollover/ltr', got.append, 10)
-        end = time.monotonic() + 60.0
-        k = 0
-        while not got and time.monotonic() < end:
-            assert proc.poll() is None, proc.stdout.read()
-            if pub.get_subscription_count():
-                pub.publish(imu_msg(1.0 + 0.01 * k))
-                k += 1
-            executor.spin_once(timeout_sec=0.02)
-        assert got, 'no /truck1/rollover/ltr from /sensors/imu'
+        await_outputs(proc, probe, executor, imu_topic='/sensors/imu',
+                      out_topic='/truck1/rollover/ltr')
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
         output = proc.stdout.read()

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from test_node_harness import (
     CONFIG,
@@ -74,7 +75,13 @@ def test_steady_turn_matches_offline_estimator(harness):
 def test_status_and_diagnostics_report_the_state(harness):
     harness.stream(10.0, 11.0, 100.0, speed=10.0)
     diag = harness.diagnostics(feed=True)
-    assert set(diag) == {'rollover risk', 'input health', 'model health'}
+    assert set(diag) == {'rollover risk', 'input health', 'model health',
+                         '/imu/data topic status', '/steering_angle topic status',
+                         '/odom topic status'}
+    assert all(s.hardware_id == 'tank_slosh_monitor' for s in diag.values())  # no file
+    imu = diag['/imu/data topic status']   # stamps of 10 s: decades behind the node clock
+    assert (level(imu), imu.message) == (Level.ERROR, 'Timestamps too far in past seen.')
+    assert float(values(imu)['Latest timestamp delay:']) > 1e8
     risk = diag['rollover risk']
     assert level(risk) == Level.OK
     v = values(risk)
@@ -360,3 +367,52 @@ def test_issue12_fill_flood_is_coalesced(harness):
     m = -_liquid_force_z(harness) / G
     assert m == pytest.approx(m60 * floods[-1][0] / 0.6, rel=0.01)
     assert rss[2] - rss[0] <= 20.0, rss
+
+
+def _paced(harness, seconds: float, rate: float) -> dict[str, DiagnosticStatus]:
+    """IMU, steering and odometry at ``rate`` Hz of wall time (0: none), stamped with the node
+    clock, for ``seconds``; the topic statuses of the last ``/diagnostics`` after it."""
+    n0 = len(harness.got['/diagnostics'])
+    end, next_send = time.monotonic() + seconds, time.monotonic()
+    while time.monotonic() < end:
+        if rate > 0.0 and time.monotonic() >= next_send:
+            now = harness.node.get_clock().now().nanoseconds * 1e-9
+            harness.imu(imu_msg(now), wait=False)
+            harness.odom(now, 10.0, wait=False)
+            harness.steer(0.0, wait=False)
+            next_send += 1.0 / rate
+        harness.executor.spin_once(timeout_sec=0.002)
+    assert len(harness.got['/diagnostics']) > n0 + 5
+    return {s.name.split(': ', 1)[1]: s for s in harness.got['/diagnostics'][-1].status
+            if s.name.endswith('topic status')}
+
+
+def test_issue16_topic_status_moves_ok_warn_error_as_an_input_slows_and_stops():
+    """diagnostic_updater's FrequencyStatus and TimeStampStatus per input: in [50, 200] Hz
+    OK, at 10 Hz WARN (below 45 Hz, the 10 % tolerance), stopped ERROR; a window of 5
+    updates at 10 Hz of /diagnostics, so each phase of 1.5 s holds two whole windows."""
+    bounds = [50.0, 200.0]
+    h = Harness({'node.diagnostics_rate': 10.0, 'node.imu_rate': bounds,
+                 'node.steering_rate': bounds, 'node.speed_rate': bounds})
+    try:
+        names = ['/imu/data topic status', '/steering_angle topic status', '/odom topic status']
+        ok = _paced(h, 1.5, 100.0)
+        slow = _paced(h, 1.5, 10.0)
+        stopped = _paced(h, 1.5, 0.0)
+        for name in names:
+            assert (level(ok[name]), ok[name].message) == (
+                Level.OK, 'Desired frequency met; Timestamps are reasonable.'
+                if name != '/steering_angle topic status' else 'Desired frequency met')
+            rate = float(values(ok[name])['Actual frequency (Hz)'])
+            assert 45.0 <= rate <= 220.0
+            assert values(ok[name])['Minimum acceptable frequency (Hz)'] == '45.000000'
+            assert level(slow[name]) == Level.WARN
+            assert slow[name].message.startswith('Frequency too low.')
+            assert level(stopped[name]) == Level.ERROR
+            assert stopped[name].message.startswith('No events recorded.')
+            assert values(stopped[name])['Events in window'] == '0'
+        # the steering topic (Float64, no header) has no timestamp keys
+        assert 'Latest timestamp delay:' not in values(ok['/steering_angle topic status'])
+        assert float(values(ok['/imu/data topic status'])['Latest timestamp delay:']) < 5.0
+    finally:
+        h.close()

@@ -76,6 +76,28 @@ def probe_beside(proc: subprocess.Popen, domain: int) -> Iterator[tuple[Node, Ex
         rclpy.shutdown(context=context)
 
 
+def await_outputs(proc: subprocess.Popen, probe: Node, executor: Executor, *,
+                  imu_topic: str = 'imu/data', out_topic: str = 'rollover/ltr',
+                  timeout: float = 60.0) -> list[Float64]:
+    """IMU samples on ``imu_topic`` once ``proc`` subscribes, until ``out_topic`` answers.
+
+    Returns:
+        The ``Float64`` messages received on ``out_topic`` (at least one).
+    """
+    pub = probe.create_publisher(Imu, imu_topic, qos_profile_sensor_data)
+    got: list[Float64] = []
+    probe.create_subscription(Float64, out_topic, got.append, _RELIABLE)
+    end, k = time.monotonic() + timeout, 0
+    while not got and time.monotonic() < end:
+        assert proc.poll() is None, proc.stdout.read() if proc.stdout else proc.returncode
+        if pub.get_subscription_count():
+            pub.publish(imu_msg(1.0 + 0.01 * k))
+            k += 1
+        executor.spin_once(timeout_sec=0.02)
+    assert got, f'no {out_topic} from {imu_topic}'
+    return got
+
+
 def imu_msg(stamp: float, *, f: Iterable[float] = (0.0, 0.0, G),
             w: Iterable[float] = (0.0, 0.0, 0.0), frame: str = FRAME,
             q: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),

@@ -139,7 +139,8 @@ def test_inputs_stop_then_stale_then_recovery(harness):
     # Nothing arrives for longer than estimator.imu_timeout (0.5 s) of node clock.
     assert harness.spin_until(lambda: level(status[-1].status[0]) == Level.STALE, 3.0)
     lvl, v, _ = imu_health(harness, feed=False)
-    assert lvl == Level.STALE and v['imu.status'] == 'stale'
+    # diagnostic_updater's levels: a stopped input is ERROR (STALE is the aggregator's)
+    assert lvl == Level.ERROR and v['imu.status'] == 'stale'
     harness.stream(1.5 + 1.0, 3.0, 100.0, speed=10.0)
     assert harness.spin_until(lambda: level(status[-1].status[0]) == Level.OK, 3.0)
     assert imu_health(harness)[1]['imu.status'] == 'ok'

@@ -14,11 +14,14 @@ from tank_slosh_ros.config import PARAMETERS, load_config
 from tank_slosh_ros.estimator import EstimatorOutput, Level
 from tank_slosh_ros.ros import conversions as conv
 from tank_slosh_ros.ros.diagnostics import (
+    FrequencyStatus,
     InputCounters,
+    TimeStampStatus,
     input_health_status,
     level_byte,
     model_health_status,
     rollover_status,
+    topic_status,
 )
 from tank_slosh_ros.ros.markers import TankDrawing
 from tank_slosh_ros.ros.parameters import READ_ONLY, descriptor
@@ -120,21 +123,27 @@ def test_imu_layout_the_reader_refuses_goes_through_rclpy():
 
 
 def test_output_bytes_are_rclpys_serialisation():
-    from geometry_msgs.msg import WrenchStamped
+    from geometry_msgs.msg import Vector3, Vector3Stamped, WrenchStamped
     from rclpy.serialization import deserialize_message, serialize_message
 
     msg = WrenchStamped()
     stamp = imu_msg(7.000000001).header.stamp
     conv.fill_wrench(msg, _output(), stamp)
-    ours, theirs = conv.WrenchBytes().encode(_output(), 7_000_000_001), serialize_message(msg)
-    assert deserialize_message(ours, WrenchStamped) == msg
-    # Byte for byte but for the alignment padding between frame_id and the first double
-    # (CDR body offsets 22..23, bytes 26..27 after the encapsulation header): Fast CDR leaves
-    # it uninitialised, so rclpy's bytes there are whatever its buffer held.
-    assert len(ours) == len(theirs)
-    assert [i for i, (a, b) in enumerate(zip(ours, theirs, strict=True)) if a != b
-            and i not in (26, 27)] == []
-    assert ours[26:28] == bytes(2)
+    out = _output(predicted_peak_ltr=0.7)   # (a NaN would make the messages unequal)
+    state = Vector3Stamped(header=msg.header, vector=Vector3(x=out.ltr, y=out.ttr,
+                                                            z=out.predicted_peak_ltr))
+    encode = conv.OutputBytes()
+    for ours, kind, theirs in ((encode.wrench(out, 7_000_000_001), WrenchStamped, msg),
+                               (encode.state(out, 7_000_000_001), Vector3Stamped, state)):
+        assert deserialize_message(ours, kind) == theirs
+        # Byte for byte but for the alignment padding between frame_id and the first double
+        # (CDR body offsets 22..23, bytes 26..27 after the encapsulation header): Fast CDR
+        # leaves it uninitialised, so rclpy's bytes there are whatever its buffer held.
+        raw = serialize_message(theirs)
+        assert len(ours) == len(raw)
+        assert [i for i, (a, b) in enumerate(zip(ours, raw, strict=True)) if a != b
+                and i not in (26, 27)] == []
+        assert ours[26:28] == bytes(2)
     for value in (0.42, -1.0, math.inf):
         assert conv.float64_bytes(value) == serialize_message(Float64(data=value))
 
@@ -158,7 +167,7 @@ def test_input_health_levels():
               'fill': {'status': 'missing', 'message': 'no fill received'}}
     counters = {name: InputCounters() for name in health}
     s = input_health_status(health, counters, node_name='n', hardware_id='t')
-    assert s.level == level_byte(Level.STALE)
+    assert s.level == level_byte(Level.ERROR)  # a stale input (STALE is the aggregator's)
     assert 'steering: no steering received' in s.message and 'speed' in s.message
     assert 'fill' not in s.message  # the fill topic is optional
     v = {kv.key: kv.value for kv in s.values}
@@ -220,3 +229,64 @@ def test_every_parameter_has_a_descriptor():
         if spec.kind == 'double' and spec.low is not None and spec.high is not None:
             (r,) = d.floating_point_range
             assert (r.from_value, r.to_value) == (spec.low, spec.high)
+
+
+def test_issue16_frequency_status_counts_over_the_last_five_updates():
+    """diagnostic_updater's FrequencyStatus: events since the update 5 updates ago."""
+    f = FrequencyStatus(0.0)
+    for _ in range(100):
+        f.tick()
+    results = [f.run(t, 50.0, 200.0) for t in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)]
+    # windows: 100 in 1 s, 100 in 2 s, 100 in 3 s, ... then (t=6) from t=1: none
+    assert [r[:2] for r in results] == [
+        (Level.OK, 'Desired frequency met'), (Level.OK, 'Desired frequency met'),
+        (Level.WARN, 'Frequency too low.'), (Level.WARN, 'Frequency too low.'),
+        (Level.WARN, 'Frequency too low.'), (Level.ERROR, 'No events recorded.')]
+    assert dict(results[1][2]) == {
+        'Events in window': '100', 'Events since startup': '100',
+        'Duration of window (s)': '2.000000', 'Actual frequency (Hz)': '50.000000',
+        'Minimum acceptable frequency (Hz)': '45.000000',
+        'Maximum acceptable frequency (Hz)': '220.000000'}
+    fast = FrequencyStatus(0.0)
+    for _ in range(250):
+        fast.tick()
+    assert fast.run(1.0, 50.0, 200.0)[:2] == (Level.WARN, 'Frequency too high.')
+    assert dict(fast.run(2.0, 100.0, 100.0)[2])['Target frequency (Hz)'] == '100.000000'
+
+
+def test_issue16_timestamp_status():
+    t = TimeStampStatus()
+    assert t.run(-1.0, 5.0)[:2] == (Level.WARN, 'No data since last update.')
+    t.tick(9.0, 10.0)
+    t.tick(10.5, 10.0)
+    level_, message, pairs = t.run(-1.0, 5.0)
+    assert (level_, message) == (Level.OK, 'Timestamps are reasonable.')
+    assert dict(pairs)['Earliest timestamp delay:'] == '-0.500000'
+    assert dict(pairs)['Latest timestamp delay:'] == '1.000000'
+    t.tick(3.0, 10.0)
+    assert t.run(-1.0, 5.0)[:2] == (Level.ERROR, 'Timestamps too far in past seen.')
+    t.tick(12.0, 10.0)
+    assert t.run(-1.0, 5.0)[:2] == (Level.ERROR, 'Timestamps too far in future seen.')
+    t.tick(0.0, 10.0)
+    t.tick(10.0, 10.0)
+    level_, message, pairs = t.run(-1.0, 5.0)
+    assert (level_, message) == (Level.ERROR, 'Zero timestamp seen.')
+    assert dict(pairs)['Late diagnostic update count:'] == '1'
+    assert dict(pairs)['Zero seen diagnostic update count:'] == '1'
+
+
+def test_issue16_topic_status_merges_as_a_composite_task():
+    ok = (Level.OK, 'Desired frequency met', [('a', '1')])
+    stamps_ok = (Level.OK, 'Timestamps are reasonable.', [('b', '2')])
+    low = (Level.WARN, 'Frequency too low.', [])
+    late = (Level.ERROR, 'Timestamps too far in past seen.', [])
+    s = topic_status('/imu/data', [ok, stamps_ok], node_name='n', hardware_id='truck')
+    assert s.name == 'n: /imu/data topic status' and s.hardware_id == 'truck'
+    assert (s.level, s.message) == (level_byte(Level.OK),
+                                    'Desired frequency met; Timestamps are reasonable.')
+    assert [(kv.key, kv.value) for kv in s.values] == [('a', '1'), ('b', '2')]
+    s = topic_status('/imu/data', [low, late], node_name='n', hardware_id='truck')
+    assert (s.level, s.message) == (level_byte(Level.ERROR),
+                                    'Frequency too low.; Timestamps too far in past seen.')
+    s = topic_status('/imu/data', [ok, late], node_name='n', hardware_id='truck')
+    assert (s.level, s.message) == (level_byte(Level.ERROR), 'Timestamps too far in past seen.')

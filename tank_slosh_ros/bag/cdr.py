@@ -23,10 +23,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ['FLOAT64_SIZE', 'DiagnosticStatusFields', 'WrenchEncoder', 'encode_diagnostic_array',
-           'encode_float64', 'encode_float64_many', 'read_float64', 'read_float64_block',
-           'read_imu', 'read_imu_block', 'read_odometry_speed', 'read_odometry_speed_block',
-           'read_twist_stamped_speed', 'read_wrench_stamped']
+__all__ = ['FLOAT64_SIZE', 'DiagnosticStatusFields', 'StampedDoublesEncoder',
+           'encode_diagnostic_array', 'encode_float64', 'encode_float64_many', 'read_float64',
+           'read_float64_block', 'read_imu', 'read_imu_block', 'read_odometry_speed',
+           'read_odometry_speed_block', 'read_twist_stamped_speed', 'read_wrench_stamped']
 
 _LE_HEADER = b'\x00\x01\x00\x00'
 _HEADERS = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -278,30 +278,34 @@ def encode_float64_many(values: np.ndarray) -> np.ndarray:
     return out.view(np.uint8).reshape(len(values), _FLOAT64.itemsize)
 
 
-class WrenchEncoder:
-    """``geometry_msgs/WrenchStamped`` of one frame as little-endian CDR.
+class StampedDoublesEncoder:
+    """A message of a ``std_msgs/Header`` and ``count`` float64s as little-endian CDR.
+
+    ``geometry_msgs/WrenchStamped`` (``count`` 6: force N, torque N·m) and
+    ``geometry_msgs/Vector3Stamped`` (3) have this layout: the header, padding to 8, the
+    doubles.
 
     Args:
         frame_id: ``header.frame_id``.
+        count: Number of float64s after the header.
     """
 
-    def __init__(self, frame_id: str) -> None:
+    def __init__(self, frame_id: str, count: int) -> None:
         text = frame_id.encode() + b'\x00'
         after = _OFFSET + 8 + 4 + len(text)
         pad = _align(after, 8) - after
-        self._struct = struct.Struct(f'<4siII{len(text)}s{pad}x6d')
+        self._struct = struct.Struct(f'<4siII{len(text)}s{pad}x{count}d')
         self._text = text
         self._dtype = np.dtype({   # the same layout for encode_many
             'names': ['head', 'sec', 'nanosec', 'length', 'text', 'values'],
-            'formats': [('u1', 4), '<i4', '<u4', '<u4', ('u1', len(text)), ('<f8', 6)],
+            'formats': [('u1', 4), '<i4', '<u4', '<u4', ('u1', len(text)), ('<f8', count)],
             'offsets': [0, 4, 8, 12, 16, after + pad], 'itemsize': self._struct.size})
 
-    def encode(self, stamp_ns: int, force: Sequence[float], torque: Sequence[float]) -> bytes:
-        """The message at ``stamp_ns`` (ns) with ``force`` (N) and ``torque`` (N·m)."""
+    def encode(self, stamp_ns: int, values: Sequence[float]) -> bytes:
+        """The message at ``stamp_ns`` (ns) holding ``values`` (``count`` floats)."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         return self._struct.pack(_LE_HEADER, sec, nanosec, len(self._text), self._text,
-                                 float(force[0]), float(force[1]), float(force[2]),
-                                 float(torque[0]), float(torque[1]), float(torque[2]))
+                                 *map(float, values))
 
     @property
     def size(self) -> int:
@@ -313,7 +317,7 @@ class WrenchEncoder:
 
         Args:
             stamp_ns: ``(n,)`` int64 stamps, ns.
-            values: ``(n, 6)`` force (N) and torque (N·m).
+            values: ``(n, count)`` the doubles of each message.
         """
         n = len(stamp_ns)
         out = np.zeros(n, dtype=self._dtype)

@@ -18,7 +18,7 @@ import orjson
 from tank_slosh_ros.bag import topics
 from tank_slosh_ros.bag.cdr import (
     FLOAT64_SIZE,
-    WrenchEncoder,
+    StampedDoublesEncoder,
     encode_diagnostic_array,
     encode_float64_many,
 )
@@ -39,7 +39,8 @@ __all__ = ['ResultBag', 'json_safe', 'level_segments', 'require_parquet', 'summa
            'write_json', 'write_products', 'write_table']
 
 OUTPUT_TOPICS = {topics.OUT_WRENCH: topics.WRENCH_STAMPED, topics.OUT_LTR: topics.FLOAT64,
-                 topics.OUT_TTR: topics.FLOAT64, topics.OUT_STATUS: topics.DIAGNOSTIC_ARRAY}
+                 topics.OUT_TTR: topics.FLOAT64, topics.OUT_STATE: topics.VECTOR3_STAMPED,
+                 topics.OUT_STATUS: topics.DIAGNOSTIC_ARRAY}
 
 
 _COPY_BATCH = 4096
@@ -76,8 +77,9 @@ class ResultBag:
         self._ros1 = bag.ros1
         self._writer = ResultWriter(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._store = shared_typestore()
-        self._wrench = WrenchEncoder('base_link')
-        self._hardware_id = config.path.stem
+        self._wrench = StampedDoublesEncoder('base_link', 6)
+        self._state = StampedDoublesEncoder('base_link', 3)
+        self._hardware_id = config.hardware_id
         self._map: dict[int, Any] = {}       # input connection id -> result connection
         self._pending: list[tuple[Any, int, Any]] = []   # copies not yet written
         self._pending_bytes = 0
@@ -165,24 +167,28 @@ class ResultBag:
             self._pending, self._pending_bytes = [], 0
 
     def write_outputs(self, replay: ReplayResult) -> None:
-        """``/slosh/wrench``, ``/rollover/ltr`` and ``/rollover/ttr`` of every estimate.
+        """``/slosh/wrench``, ``/rollover/ltr``, ``/rollover/ttr``, ``/rollover/state`` of each.
 
-        Each logged at its IMU message's log time with its exact stamp, the three of an
-        estimate in that order and the estimates one after the other, in chunks of ~1 MiB of
-        their own, encoded a block at a time.
+        Each estimate's four are logged at its IMU message's log time with its exact stamp, in
+        that order and the estimates one after the other, in chunks of ~1 MiB of their own,
+        encoded a block at a time.
         """
         self._flush()
-        tab, ids, encoder = replay.table, self._ids, self._wrench
+        tab, ids, wrench_enc, state_enc = replay.table, self._ids, self._wrench, self._state
         wrench = [tab[f'force_{a}'] for a in 'xyz'] + [tab[f'moment_{a}'] for a in 'xyz']
-        row_size = 3 * _MESSAGE_RECORD + encoder.size + 2 * FLOAT64_SIZE
+        state = [tab['ltr'], tab['ttr'], tab['predicted_peak_ltr']]
+        row_size = 4 * _MESSAGE_RECORD + wrench_enc.size + 2 * FLOAT64_SIZE + state_enc.size
         step = max(1, _CHUNK_BYTES // row_size)
         for start in range(0, len(replay.stamp_ns), step):
             part = slice(start, start + step)
+            stamps = replay.stamp_ns[part]
             self._writer.copy_chunk(message_records(replay.log_ns[part], [
-                (ids[topics.OUT_WRENCH], encoder.encode_many(
-                    replay.stamp_ns[part], np.column_stack([c[part] for c in wrench]))),
+                (ids[topics.OUT_WRENCH], wrench_enc.encode_many(
+                    stamps, np.column_stack([c[part] for c in wrench]))),
                 (ids[topics.OUT_LTR], encode_float64_many(tab['ltr'][part])),
-                (ids[topics.OUT_TTR], encode_float64_many(tab['ttr'][part]))]))
+                (ids[topics.OUT_TTR], encode_float64_many(tab['ttr'][part])),
+                (ids[topics.OUT_STATE], state_enc.encode_many(
+                    stamps, np.column_stack([c[part] for c in state])))]))
 
     def write_status(self, out: Any, log_ns: int, stamp_ns: int) -> None:
         """``/rollover/status`` of a level change (log time and stamp in ns)."""

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 __all__ = [
     'DIAGNOSTIC_ARRAY', 'FLOAT64', 'FLOAT64_ARRAY', 'IMU', 'JOINT_STATE', 'ODOMETRY',
-    'OUT_LTR', 'OUT_STATUS', 'OUT_TTR', 'OUT_WRENCH', 'STRING', 'TRUTH_LATERAL_ACCELERATION',
-    'TRUTH_LTR', 'TRUTH_ROLL', 'TRUTH_SLOSH_WRENCH', 'TRUTH_WHEEL_LIFT', 'TRUTH_WHEEL_LOADS',
-    'TWIST_STAMPED', 'WRENCH_STAMPED', 'InputTopics',
+    'OUT_LTR', 'OUT_STATE', 'OUT_STATUS', 'OUT_TTR', 'OUT_WRENCH', 'STRING',
+    'TRUTH_LATERAL_ACCELERATION', 'TRUTH_LTR', 'TRUTH_ROLL', 'TRUTH_SLOSH_WRENCH',
+    'TRUTH_WHEEL_LIFT', 'TRUTH_WHEEL_LOADS', 'TWIST_STAMPED', 'VECTOR3_STAMPED', 'WRENCH_STAMPED',
+    'InputTopics',
 ]
 
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ STRING = 'std_msgs/msg/String'
 ODOMETRY = 'nav_msgs/msg/Odometry'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
+VECTOR3_STAMPED = 'geometry_msgs/msg/Vector3Stamped'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
 TRUTH_LTR = '/truth/ltr'
@@ -37,6 +39,7 @@ TRUTH_WHEEL_LIFT = '/truth/wheel_lift'
 OUT_WRENCH = '/slosh/wrench'
 OUT_LTR = '/rollover/ltr'
 OUT_TTR = '/rollover/ttr'
+OUT_STATE = '/rollover/state'
 OUT_STATUS = '/rollover/status'
 
 

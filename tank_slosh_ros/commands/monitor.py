@@ -1,6 +1,8 @@
 """``tank-slosh monitor``: run the live rollover monitor node until SIGINT or SIGTERM.
 
-Also the console script ``monitor`` (``ros2 run tank_slosh_ros monitor`` after colcon).
+Also the console script ``tank_slosh_monitor`` and ``ros2 run tank_slosh_ros monitor`` after
+colcon (``scripts/monitor``). ``--lifecycle`` runs the managed node
+(``tank_slosh_ros.ros.lifecycle``), ``--autostart`` brings it up at once.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ HELP = 'run the live ROS 2 rollover monitor node'
 DESCRIPTION = (
     'Run the node tank_slosh_monitor: subscribes to imu/data (sensor_msgs/Imu), '
     'steering_angle, odom and fill_level, publishes slosh/wrench, rollover/ltr, rollover/ttr, '
-    'rollover/status, /diagnostics and slosh/markers (README, "The ROS interface"). '
+    'rollover/state, rollover/status, /diagnostics and slosh/markers (README, "The ROS '
+    'interface"). '
     'The vehicle comes from a ROS 2 parameter file (--params-file; default: the shipped '
     'tank_semitrailer.yaml); everything after --ros-args goes to ROS (remappings -r, '
     'parameters -p, more --params-file, use_sim_time). Runs until SIGINT or SIGTERM, then '
@@ -47,10 +50,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'SingleThreadedExecutor) or lean '
                              '(tank_slosh_ros.ros.executor.LeanExecutor, built on rclpy '
                              f'internals) (default: {DEFAULT_EXECUTOR})')
+    parser.add_argument('--lifecycle', type=_flag, nargs='?', const=True, default=False,
+                        metavar='BOOL',
+                        help='run the managed (lifecycle) node: it waits unconfigured for '
+                             'configure and activate through <node>/change_state, as nav2\'s '
+                             'lifecycle manager drives nodes (default: false)')
+    parser.add_argument('--autostart', type=_flag, nargs='?', const=True, default=False,
+                        metavar='BOOL',
+                        help='with --lifecycle: configure and activate at once (default: '
+                             'false)')
     parser.add_argument('--ros-args', dest='ros_args', nargs=argparse.REMAINDER, default=[],
                         metavar='ARG',
                         help='ROS arguments, passed through: -r FROM:=TO, -p NAME:=VALUE, '
                              '--params-file PATH, --log-level LEVEL, ...')
+
+
+def _flag(text: str) -> bool:
+    """``true`` / ``false`` (the launch file's booleans) as a bool."""
+    value = text.strip().lower()
+    if value not in ('true', 'false', '1', '0'):
+        raise argparse.ArgumentTypeError(f'expected true or false, got {text!r}')
+    return value in ('true', '1')
 
 
 def _params_files(args: argparse.Namespace) -> list[Path]:
@@ -128,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from tank_slosh_ros.errors import ConfigError
     from tank_slosh_ros.ros.node import MonitorNode
 
     try:
@@ -137,7 +158,18 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f'bad ROS arguments {" ".join(ros_args)!r}: {first}') from None
     node = executor = None
     try:
-        node = MonitorNode(where=str(files[-1]))
+        if args.lifecycle:
+            from rclpy.lifecycle import TransitionCallbackReturn
+
+            from tank_slosh_ros.ros.lifecycle import LifecycleMonitorNode
+
+            node = LifecycleMonitorNode(where=str(files[-1]))
+            if args.autostart:
+                if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                    raise ConfigError(f'configure failed: {node.failure}')
+                node.trigger_activate()
+        else:
+            node = MonitorNode(where=str(files[-1]))
         # The estimator's tables and the message types are long-lived: move them out of the
         # garbage collector's generations so that a full collection does not walk them
         # while IMU samples queue up.
@@ -147,8 +179,13 @@ def run(args: argparse.Namespace) -> int:
         # run (the multi-threaded one drops messages at 1 kHz).
         executor = make_executor(args.executor)
         executor.add_node(node)
-        node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
-                               f'started (imports, model build, kernel warm-up)')
+        if args.lifecycle and not args.autostart:
+            node.get_logger().info(f'ready: unconfigured, waiting for its lifecycle '
+                                   f'transitions, {process_age():.1f} s after the process '
+                                   f'started')
+        else:
+            node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
+                                   f'started (imports, model build, kernel warm-up)')
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

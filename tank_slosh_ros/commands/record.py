@@ -17,15 +17,16 @@ DESCRIPTION = (
     'rosbag2 (version 9) with the message definitions embedded, which replay, validate and '
     'play read back: by default the monitor node\'s inputs and outputs (imu/data, '
     'steering_angle, odom, fill_level, slosh/wrench, rollover/ltr, rollover/ttr, '
-    'rollover/status, /diagnostics). A topic is subscribed once a publisher of it appears, with '
-    'the QoS its publishers offer; the log time of a message is its receive time. Runs until '
-    '--duration, SIGINT or SIGTERM, then completes the bag (written in a temporary folder and '
-    'renamed). It stands in for `ros2 bag record`, which the PyPI ROS wheels do not have. ROS '
-    'settings come from the environment (ROS_DOMAIN_ID) and --ros-args (remappings, '
-    'namespace, use_sim_time).')
+    'rollover/state, rollover/status, /diagnostics). A topic is subscribed once a publisher of '
+    'it appears, with the QoS its publishers offer; the log time of a message is its receive '
+    'time. Runs until --duration, SIGINT or SIGTERM, then completes the bag (written in a '
+    'temporary folder and renamed). It stands in for `ros2 bag record`, which the PyPI ROS '
+    'wheels do not have. ROS settings come from the environment (ROS_DOMAIN_ID) and '
+    '--ros-args (remappings, namespace, use_sim_time).')
 
 NODE_TOPICS = ('imu/data', 'steering_angle', 'odom', 'fill_level', 'slosh/wrench',
-               'rollover/ltr', 'rollover/ttr', 'rollover/status', '/diagnostics')
+               'rollover/ltr', 'rollover/ttr', 'rollover/state', 'rollover/status',
+               '/diagnostics')
 """The monitor node's inputs and outputs (its markers left out: large, and drawn from the rest).
 Relative names resolve in the recorder's namespace, as the node's do in its own."""
 

@@ -10,10 +10,10 @@ HELP = 'replay bags offline through the estimator'
 DESCRIPTION = (
     'Replay ROS 2 (sqlite3 or MCAP) and ROS 1 bags through the estimator in header-stamp '
     'order, deterministically. For each bag, OUT/<bag name>/ gets a result bag (MCAP: the '
-    'inputs plus /slosh/wrench, /rollover/ltr, /rollover/ttr, /rollover/status), table.csv '
-    '(or .parquet), summary.json and replay.png; OUT/fleet.csv and fleet.md list every bag '
-    'by risk. BAG may be a folder of bags. A bad bag gets a one-line error and a non-zero '
-    'exit; the others are still processed.')
+    'inputs plus /slosh/wrench, /rollover/ltr, /rollover/ttr, /rollover/state, '
+    '/rollover/status), table.csv (or .parquet), summary.json and replay.png; OUT/fleet.csv '
+    'and fleet.md list every bag by risk. BAG may be a folder of bags. A bad bag gets a '
+    'one-line error and a non-zero exit; the others are still processed.')
 
 FLEET_COLUMNS = ('max_level', 'peak_ltr', 'min_ttr', 'warn_s', 'error_s', 'stale_s',
                  'peak_force_y', 'estimates', 'duration', 'missing_inputs')

@@ -21,6 +21,7 @@ OUTPUT_TOPICS = {
     '/rollover/status': 'diagnostic_msgs/msg/DiagnosticArray',
     '/rollover/ltr': 'std_msgs/msg/Float64',
     '/rollover/ttr': 'std_msgs/msg/Float64',
+    '/rollover/state': 'geometry_msgs/msg/Vector3Stamped',
     '/slosh/wrench': 'geometry_msgs/msg/WrenchStamped',
 }
 """The monitor's outputs the demo records, with their types."""

@@ -15,7 +15,7 @@ Units and frames (README, "The ROS interface"):
 - Outputs: ``geometry_msgs/WrenchStamped`` in ``base_link`` with the IMU sample's stamp.
 
 The node's 1 kHz IMU path skips rclpy's message objects: it takes the serialized ``Imu``
-(``imu_sample_from_cdr``) and publishes serialized outputs (``WrenchBytes``,
+(``imu_sample_from_cdr``) and publishes serialized outputs (``OutputBytes``,
 ``float64_bytes``), with the fixed CDR layouts of ``tank_slosh_ros.bag.cdr`` (checked byte for
 byte against rosbags there, and against rclpy's own (de)serialisation in
 ``test/test_node_messages.py``).
@@ -33,14 +33,14 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from tank_slosh_ros.bag.cdr import WrenchEncoder, encode_float64, read_imu
+from tank_slosh_ros.bag.cdr import StampedDoublesEncoder, encode_float64, read_imu
 from tank_slosh_ros.errors import TankSloshError
 from tank_slosh_ros.estimator import EstimatorOutput, ImuSample
 
 __all__ = [
     'BASE_FRAME',
     'InputError',
-    'WrenchBytes',
+    'OutputBytes',
     'fill_wrench',
     'fills_from_array',
     'float64_bytes',
@@ -150,18 +150,21 @@ def imu_sample_from_cdr(raw: bytes) -> tuple[ImuSample, int] | None:
     ), ns
 
 
-class WrenchBytes:
-    """``geometry_msgs/WrenchStamped`` in ``base_link`` as little-endian CDR, for raw publishing.
+class OutputBytes:
+    """``slosh/wrench`` and ``rollover/state`` in ``base_link`` as little-endian CDR.
 
-    The bytes of rclpy's serialisation of the message ``fill_wrench`` fills, built with
-    ``struct`` (``tank_slosh_ros.bag.cdr.WrenchEncoder``) instead of a message object.
+    The bytes of rclpy's serialisation of ``geometry_msgs/WrenchStamped`` (as ``fill_wrench``
+    fills it) and ``geometry_msgs/Vector3Stamped`` (x LTR, y TTR, z predicted peak LTR), built
+    with ``struct`` (``tank_slosh_ros.bag.cdr.StampedDoublesEncoder``) instead of message
+    objects, for raw publishing.
     """
 
     def __init__(self) -> None:
-        self._encoder = WrenchEncoder(BASE_FRAME)
+        self._wrench = StampedDoublesEncoder(BASE_FRAME, 6)
+        self._state = StampedDoublesEncoder(BASE_FRAME, 3)
 
-    def encode(self, output: EstimatorOutput, stamp_ns: int) -> bytes:
-        """The serialized message of ``output`` stamped ``stamp_ns``.
+    def wrench(self, output: EstimatorOutput, stamp_ns: int) -> bytes:
+        """The ``WrenchStamped`` of ``output`` stamped ``stamp_ns``.
 
         Args:
             output: Force (N) and moment about the ``base_link`` origin (N·m), base_link axes.
@@ -171,7 +174,21 @@ class WrenchBytes:
             The CDR bytes with their encapsulation header.
 
         """
-        return self._encoder.encode(stamp_ns, output.force, output.moment)
+        return self._wrench.encode(stamp_ns, (*output.force, *output.moment))
+
+    def state(self, output: EstimatorOutput, stamp_ns: int) -> bytes:
+        """The ``Vector3Stamped`` ``rollover/state`` of ``output`` stamped ``stamp_ns``.
+
+        Args:
+            output: LTR ``(F_R - F_L)/(F_R + F_L)`` in [-1, 1], TTR (s, +inf if none),
+                predicted peak ``|LTR|`` (NaN without prediction).
+            stamp_ns: Header stamp, ns (the IMU message's).
+
+        Returns:
+            The CDR bytes with their encapsulation header.
+
+        """
+        return self._state.encode(stamp_ns, (output.ltr, output.ttr, output.predicted_peak_ltr))
 
 
 def float64_bytes(value: float) -> bytes:

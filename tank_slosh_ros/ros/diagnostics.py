@@ -10,7 +10,20 @@ group them:
 - ``<node>: input health``: per input (imu, steering, speed, fill) the estimator's status and
   counters plus the node's receive counters, rates and callback errors.
 - ``<node>: model health``: the estimator's model status, table rebuilds, exceptions and the
-  IMU processing time.
+  IMU processing time;
+- ``<node>: <topic> topic status``, one per sensor input (imu/data, steering_angle, odom):
+  ``diagnostic_updater``'s ``TopicDiagnostic`` (``HeaderlessTopicDiagnostic`` for a
+  ``Float64`` steering topic), that is a ``FrequencyStatus`` (no message in the window ERROR,
+  a rate outside ``[min, max]`` by more than ``FREQUENCY_TOLERANCE`` WARN) merged with a
+  ``TimeStampStatus`` (a receive-time-minus-stamp delay outside the accepted range, or a zero
+  stamp, ERROR; no stamped message since the last update WARN), with their key names.
+  ``diagnostic_updater`` has no PyPI wheel, so this follows its Python implementation
+  (``diagnostic_updater/_update_functions.py``, ros/diagnostics, Jazzy) rather than calling it;
+  its clock is the node clock, as the C++ updater's since ros/diagnostics#243.
+
+STALE is left to the aggregator (no status received), as ``diagnostic_updater`` does: an input
+that stopped is ERROR in ``input health`` and in its topic status.  ``rollover risk`` keeps the
+monitor's own levels, where STALE means "no estimate: inputs missing" (README).
 """
 
 from __future__ import annotations
@@ -26,15 +39,20 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from tank_slosh_ros.estimator import EstimatorOutput, Level
 
 __all__ = [
+    'FREQUENCY_TOLERANCE',
+    'FREQUENCY_WINDOW',
+    'FrequencyStatus',
     'InputCounters',
+    'TimeStampStatus',
     'diagnostic_array',
     'input_health_status',
     'level_byte',
     'model_health_status',
     'rollover_status',
+    'topic_status',
 ]
 
-_STATUS_LEVEL = {'ok': Level.OK, 'warn': Level.WARN, 'missing': Level.WARN, 'stale': Level.STALE,
+_STATUS_LEVEL = {'ok': Level.OK, 'warn': Level.WARN, 'missing': Level.WARN, 'stale': Level.ERROR,
                  'error': Level.ERROR}
 """Level of an estimator health status (``health()[name]['status']``)."""
 
@@ -243,6 +261,140 @@ def model_health_status(health: Mapping[str, Mapping[str, Any]], *, node_name: s
     pairs.extend((f'model.{k}', v) for k, v in h.items() if k not in ('status', 'message'))
     pairs.extend(node_values)
     return _status(f'{node_name}: model health', level, message, hardware_id, pairs)
+
+
+FREQUENCY_WINDOW = 5
+"""Updates a ``FrequencyStatus`` counts its events over (``FrequencyStatusParam``'s default
+``window_size``): at 1 Hz of ``/diagnostics``, the last 5 s."""
+FREQUENCY_TOLERANCE = 0.1
+"""Fraction by which a rate may leave ``[min, max]`` before WARN (the default tolerance)."""
+
+Summary = tuple[int, str, list[tuple[str, str]]]
+"""``(level, message, key-values)`` of one diagnostic task."""
+
+
+class FrequencyStatus:
+    """Events of one topic over the last ``window`` updates (``diagnostic_updater``'s).
+
+    Args:
+        now: Node clock at the start, s.
+        window: Updates the rate is taken over.
+    """
+
+    def __init__(self, now: float, window: int = FREQUENCY_WINDOW) -> None:
+        self.count = 0
+        self._times = [now] * window
+        self._counts = [0] * window
+        self._index = 0
+
+    def tick(self) -> None:
+        """One message received."""
+        self.count += 1
+
+    def run(self, now: float, low: float, high: float) -> Summary:
+        """Close an update at ``now`` (s): the level against ``[low, high]`` Hz.
+
+        ERROR "No events recorded." if no message came within the window; WARN "Frequency
+        too low." / "Frequency too high." outside ``[low (1 - tol), high (1 + tol)]``; else OK
+        "Desired frequency met".
+        """
+        i = self._index
+        events, window = self.count - self._counts[i], now - self._times[i]
+        self._counts[i], self._times[i] = self.count, now
+        self._index = (i + 1) % len(self._times)
+        freq = events / window if window > 0.0 else math.nan
+        if events == 0:
+            level, message = Level.ERROR, 'No events recorded.'
+        elif freq < low * (1.0 - FREQUENCY_TOLERANCE):
+            level, message = Level.WARN, 'Frequency too low.'
+        elif freq > high * (1.0 + FREQUENCY_TOLERANCE):
+            level, message = Level.WARN, 'Frequency too high.'
+        else:
+            level, message = Level.OK, 'Desired frequency met'
+        pairs = [('Events in window', f'{events:d}'),
+                 ('Events since startup', f'{self.count:d}'),
+                 ('Duration of window (s)', f'{window:f}'),
+                 ('Actual frequency (Hz)', f'{freq:f}')]
+        if low == high:
+            pairs.append(('Target frequency (Hz)', f'{low:f}'))
+        if low > 0.0:
+            pairs.append(('Minimum acceptable frequency (Hz)',
+                          f'{low * (1.0 - FREQUENCY_TOLERANCE):f}'))
+        pairs.append(('Maximum acceptable frequency (Hz)',
+                      f'{high * (1.0 + FREQUENCY_TOLERANCE):f}'))
+        return level, message, pairs
+
+
+class TimeStampStatus:
+    """Receive time minus header stamp of one topic between updates (``diagnostic_updater``'s).
+
+    Counts, as its namesake, the updates that saw a stamp too late, too early or zero.
+    """
+
+    def __init__(self) -> None:
+        self._zero_seen = False
+        self._deltas: tuple[float, float] | None = None   # (min, max) since the last update, s
+        self.late_count = self.early_count = self.zero_count = 0
+
+    def tick(self, stamp: float, now: float) -> None:
+        """A message stamped ``stamp`` received at ``now`` (s, node clock; stamp 0: unset)."""
+        if stamp == 0.0:
+            self._zero_seen = True
+            return
+        delta = now - stamp
+        lo, hi = self._deltas or (delta, delta)
+        self._deltas = (min(lo, delta), max(hi, delta))
+
+    def run(self, low: float, high: float) -> Summary:
+        """Close an update: its level against the accepted delays ``[low, high]``, s.
+
+        ERROR for a delay outside them or a zero stamp, WARN "No data since last update."
+        without a stamped message, else OK.
+        """
+        level, messages = Level.OK, ['Timestamps are reasonable.']
+        lo, hi = self._deltas or (0.0, 0.0)
+        if self._deltas is None:
+            level, messages = Level.WARN, ['No data since last update.']
+        else:
+            errors = []
+            if lo < low:
+                errors.append('Timestamps too far in future seen.')
+                self.early_count += 1
+            if hi > high:
+                errors.append('Timestamps too far in past seen.')
+                self.late_count += 1
+            if self._zero_seen:
+                errors.append('Zero timestamp seen.')
+                self.zero_count += 1
+            if errors:
+                level, messages = Level.ERROR, errors[-1:]
+        pairs = [('Earliest timestamp delay:', f'{lo:f}'), ('Latest timestamp delay:', f'{hi:f}'),
+                 ('Earliest acceptable timestamp delay:', f'{low:f}'),
+                 ('Latest acceptable timestamp delay:', f'{high:f}'),
+                 ('Late diagnostic update count:', f'{self.late_count:d}'),
+                 ('Early diagnostic update count:', f'{self.early_count:d}'),
+                 ('Zero seen diagnostic update count:', f'{self.zero_count:d}')]
+        self._zero_seen, self._deltas = False, None
+        return level, messages[0], pairs
+
+
+def topic_status(topic: str, summaries: Sequence[Summary], *, node_name: str,
+                 hardware_id: str) -> DiagnosticStatus:
+    """``<node>: <topic> topic status``: the tasks' summaries merged.
+
+    As ``diagnostic_updater``'s ``CompositeDiagnosticTask`` merges them: the level is the
+    worst; messages of the same kind (all OK, or all above OK) are joined with ``'; '``, and
+    a worse level replaces an OK message.
+    """
+    level, message, pairs = Level.OK, '', []
+    for lvl, msg, kv in summaries:
+        if (lvl > 0) == (level > 0) and msg:
+            message = f'{message}; {msg}' if message else msg
+        elif lvl > level:
+            message = msg
+        level = max(level, lvl)
+        pairs.extend(kv)
+    return _status(f'{node_name}: {topic} topic status', level, message, hardware_id, pairs)
 
 
 def diagnostic_array(statuses: Sequence[DiagnosticStatus], stamp: Time) -> DiagnosticArray:

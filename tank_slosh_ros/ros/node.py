@@ -7,10 +7,16 @@ Topics (README, "The ROS interface"; all relative, so remappable, except ``/diag
   (``nav_msgs/Odometry`` or ``geometry_msgs/TwistStamped`` by ``speed.message``),
   ``fill_level`` (``std_msgs/Float64MultiArray``, optional; ``tank.fill`` is the default);
 - out: ``slosh/wrench`` (``geometry_msgs/WrenchStamped``, ``base_link``), ``rollover/ltr``,
-  ``rollover/ttr`` (``std_msgs/Float64``), all stamped with / published per accepted IMU
-  sample; ``rollover/status`` (``DiagnosticArray``, on every level change and at
-  ``node.status_rate``), ``/diagnostics`` (at ``node.diagnostics_rate``), ``slosh/markers``
+  ``rollover/ttr`` (``std_msgs/Float64``) and ``rollover/state`` (``Vector3Stamped``: LTR,
+  TTR, predicted peak LTR), published per accepted IMU sample, the stamped ones with its
+  stamp; ``rollover/status`` (``DiagnosticArray``, on every level change and at
+  ``node.status_rate``), ``/diagnostics`` (at ``node.diagnostics_rate``, with
+  ``diagnostic_updater``'s topic statuses: ``ros/diagnostics.py``), ``slosh/markers``
   (``MarkerArray`` at ``node.marker_rate`` while it has a subscriber).
+
+Life: ``Monitor`` holds the behaviour in steps (declare, configure, activate, deactivate,
+cleanup); ``MonitorNode`` runs the first three in its constructor, the managed
+``ros/lifecycle.py`` ``LifecycleMonitorNode`` on its lifecycle transitions.
 
 Time: every timer runs on the node clock, so ``use_sim_time`` (a standard parameter) drives
 them from ``/clock``.  The estimator works in IMU stamp time; the node maps its clock to it
@@ -26,8 +32,9 @@ cold cache otherwise stalls the first sample and the first prediction for second
 IMU path: at 1 kHz rclpy's message objects cost more than the estimator, so ``imu/data`` is
 taken serialized (``raw=True``) and read with fixed-layout CDR (``conv.imu_sample_from_cdr``;
 a message of another layout goes through rclpy's deserialiser, and bytes neither can read are
-a counted, logged ``imu`` error), and ``slosh/wrench``, ``rollover/ltr`` and ``rollover/ttr``
-are published as serialized bytes (``conv.WrenchBytes``, ``conv.float64_bytes``).
+a counted, logged ``imu`` error), and ``slosh/wrench``, ``rollover/ltr``, ``rollover/ttr``
+and ``rollover/state`` are published as serialized bytes (``conv.OutputBytes``,
+``conv.float64_bytes``).
 ``tank-slosh monitor`` spins the node on rclpy's ``SingleThreadedExecutor`` (``--executor lean``:
 ``tank_slosh_ros/ros/executor.py``, which calls these callbacks without rclpy's ``Task``).
 
@@ -55,10 +62,9 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -73,11 +79,14 @@ from tank_slosh_ros.estimator import Estimator, EstimatorOutput, ImuSample, Leve
 from tank_slosh_ros.estimator.warm_up import warm_up_estimator
 from tank_slosh_ros.ros import conversions as conv
 from tank_slosh_ros.ros.diagnostics import (
+    FrequencyStatus,
     InputCounters,
+    TimeStampStatus,
     diagnostic_array,
     input_health_status,
     model_health_status,
     rollover_status,
+    topic_status,
 )
 from tank_slosh_ros.ros.markers import TankDrawing
 from tank_slosh_ros.ros.parameters import apply_changes, declare_parameters, parameter_values
@@ -93,7 +102,7 @@ from tank_slosh_ros.ros.qos import (
 )
 from tank_slosh_ros.ros.rebuilder import Rebuilder
 
-__all__ = ['LOG_THROTTLE', 'REBUILD_JOIN_TIMEOUT', 'STALE_CHECK_PERIOD', 'MonitorNode']
+__all__ = ['LOG_THROTTLE', 'REBUILD_JOIN_TIMEOUT', 'STALE_CHECK_PERIOD', 'Monitor', 'MonitorNode']
 
 LOG_THROTTLE = 5.0
 """Shortest interval between two log lines about the same input's bad messages, s."""
@@ -106,6 +115,8 @@ REBUILD_JOIN_TIMEOUT = 30.0
 while numba compiles)."""
 
 _INPUTS = ('imu', 'steering', 'speed', 'fill')
+_TOPIC_INPUTS = ('imu', 'steering', 'speed')
+"""Inputs with a topic status (``fill_level`` may never come: its absence is normal)."""
 _REBUILD_PREFIXES = ('tank.', 'vehicle.', 'axles.', 'trailer.', 'imu.', 'estimator.',
                      'warning.')
 """Parameters the estimator is built from: a change rebuilds it."""
@@ -135,56 +146,49 @@ def _build(config: Config) -> tuple[Estimator, TankDrawing]:
     return Estimator(config), TankDrawing.from_config(config)
 
 
-class MonitorNode(Node):
-    """The node ``tank_slosh_monitor``: IMU, steering, speed, fill in; slosh and rollover out.
+class Monitor:
+    """What the monitor node does, over the ``rclpy.node.Node`` API of its class.
 
-    Args:
-        context: rclpy context (``None``: the default one).
-        cli_args: Node-specific command-line arguments (``--ros-args`` ...).
-        namespace: Node namespace.
-        parameter_overrides: Parameter values overriding the parameter files.
-        use_global_arguments: Whether the context's ``--ros-args`` apply (parameter files,
-            remappings).
-        where: What the parameters came from, for configuration error messages.
-        warm_up: Run a throwaway estimator through ``WARM_UP_SECONDS`` of a synthetic turn
-            before subscribing, so that numba compiles (or loads from its cache) every kernel
-            now rather than stalling the first IMU sample and the first prediction (seconds
-            when the cache is cold or not writable, e.g. in a read-only install).
+    Mixed into ``MonitorNode`` (a plain node, configured and active from its constructor) and
+    ``tank_slosh_ros.ros.lifecycle.LifecycleMonitorNode`` (a managed node).
 
-    Raises:
-        ConfigError: If the parameters do not make a valid configuration (the node is
-            destroyed again before raising).
-
+    Its life: ``_declare`` (the parameters, in the constructor); ``_configure`` (read them,
+    build the model, warm the kernels, create the publishers, take parameter changes);
+    ``_activate`` (subscriptions and timers: IMU processing starts); ``_deactivate`` (they
+    go: nothing is processed or published); ``_cleanup`` (the model, the publishers and the
+    rebuild worker go).
     """
 
-    def __init__(self, *, context: Context | None = None, cli_args: list[str] | None = None,
-                 namespace: str | None = None,
-                 parameter_overrides: list[Parameter] | None = None,
-                 use_global_arguments: bool = True, where: str | None = None,
-                 warm_up: bool = True) -> None:
-        super().__init__(NODE_NAME, context=context, cli_args=cli_args, namespace=namespace,
-                         parameter_overrides=parameter_overrides,
-                         use_global_arguments=use_global_arguments)
-        try:
-            self._setup(where or f'parameters of node {self.get_fully_qualified_name()}',
-                        warm_up)
-        except BaseException:
-            self.destroy_node()
-            raise
+    def _declare(self) -> None:
+        declare_parameters(self)
+        self._active = False
+        self._subscriptions_made: list[Any] = []
+        self._timers_made: list[Any] = []
+        self._rate_timers: dict[str, Any] = {}
+
+    def _publisher(self, kind: type, topic: str, qos: Any) -> Any:
+        """An output publisher (``LifecycleMonitorNode``: one enabled only while active)."""
+        return self.create_publisher(kind, topic, qos, event_callbacks=no_publisher_events())
 
     # -- set-up -----------------------------------------------------------------------------
-    def _setup(self, where: str, warm_up: bool) -> None:
+    def _configure(self, where: str, warm_up: bool) -> None:
+        """Read the parameters, build the estimator (once), create the publishers.
+
+        Raises:
+            ConfigError: If the parameters do not make a valid configuration.
+
+        """
         self._where = where
-        declare_parameters(self)
         self._values = parameter_values(self)
         self._config = config_from_parameters(self._values, where)
         if warm_up:
             warm_up_estimator(self._config)
         self._estimator = Estimator(self._config)
         self._drawing = TankDrawing.from_config(self._config)
-        self._hardware_id = str(self._config.path)
+        self._hardware_id = self._config.hardware_id
 
         self._counters = {name: InputCounters() for name in _INPUTS}
+        self._topics: dict[str, str] = {}   # input -> its resolved topic name
         self._loggers = {name: self.get_logger().get_child(name)
                          for name in (*_INPUTS, 'timer', 'parameters')}
         self._model_errors = 0
@@ -208,22 +212,45 @@ class MonitorNode(Node):
         self._steering_ratio = float(p['steering.ratio'])
         self._joint_name = str(p['steering.joint_name'])
 
-        self._wrench_bytes = conv.WrenchBytes()
-        def publisher(kind: type, topic: str, qos: Any) -> Any:
-            return self.create_publisher(kind, topic, qos, event_callbacks=no_publisher_events())
+        self._output_bytes = conv.OutputBytes()
+        self._pub_wrench = self._publisher(WrenchStamped, 'slosh/wrench', OUTPUT_QOS)
+        self._pub_ltr = self._publisher(Float64, 'rollover/ltr', OUTPUT_QOS)
+        self._pub_ttr = self._publisher(Float64, 'rollover/ttr', OUTPUT_QOS)
+        self._pub_state = self._publisher(Vector3Stamped, 'rollover/state', OUTPUT_QOS)
+        self._pub_status = self._publisher(DiagnosticArray, 'rollover/status', STATUS_QOS)
+        self._pub_diagnostics = self._publisher(DiagnosticArray, '/diagnostics',
+                                                DIAGNOSTICS_QOS)
+        self._pub_markers = self._publisher(MarkerArray, 'slosh/markers', MARKER_QOS)
+        self._publishers_made = [self._pub_wrench, self._pub_ltr, self._pub_ttr, self._pub_state,
+                                 self._pub_status, self._pub_diagnostics, self._pub_markers]
+
+        self._accepted: tuple[dict[str, Any], Config, set[str]] | None = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._parameter_callbacks = (self._on_set_parameters, self._on_parameters_set)
+        tank = self._config.tank
+        self.get_logger().info(
+            f'monitoring ({self._hardware_id}): {tank.section.kind} section, '
+            f'{len(tank.compartments)} compartments, fills '
+            f'{", ".join(f"{c.fill:.2f}" for c in tank.compartments)}, liquid '
+            f'{tank.total_liquid_mass:.0f} kg')
+
+    def _activate(self) -> None:
+        """Subscribe to the inputs and start the timers: IMU processing starts."""
+        p = self._config.params
+        self._stamped = {'imu', 'speed'} | ({'steering'} if p['steering.message'] ==
+                                              'joint_state' else set())
+        self._frequency = {name: FrequencyStatus(self._now()) for name in _TOPIC_INPUTS}
+        self._stamps = {name: TimeStampStatus() for name in _TOPIC_INPUTS}
+        self._last_output, self._last_accepted = None, None
 
         def subscribe(kind: type, topic: str, name: str, fn: Callable[[Any], None],
                       qos: Any, events: Any = None, *, raw: bool = False) -> None:
-            self.create_subscription(kind, topic, self._guard(name, fn), qos,
-                                     event_callbacks=events or no_subscription_events(),
-                                     raw=raw)
-
-        self._pub_wrench = publisher(WrenchStamped, 'slosh/wrench', OUTPUT_QOS)
-        self._pub_ltr = publisher(Float64, 'rollover/ltr', OUTPUT_QOS)
-        self._pub_ttr = publisher(Float64, 'rollover/ttr', OUTPUT_QOS)
-        self._pub_status = publisher(DiagnosticArray, 'rollover/status', STATUS_QOS)
-        self._pub_diagnostics = publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self._pub_markers = publisher(MarkerArray, 'slosh/markers', MARKER_QOS)
+            sub = self.create_subscription(kind, topic, self._guard(name, fn), qos,
+                                           event_callbacks=events or no_subscription_events(),
+                                           raw=raw)
+            self._topics[name] = sub.topic_name
+            self._subscriptions_made.append(sub)
 
         subscribe(Imu, 'imu/data', 'imu', self._on_imu, IMU_QOS, SubscriptionEventCallbacks(
             message_lost=self._guard('imu', self._on_imu_lost), use_default_callbacks=False),
@@ -238,26 +265,56 @@ class MonitorNode(Node):
             subscribe(Odometry, 'odom', 'speed', self._on_odometry, INPUT_QOS)
         subscribe(Float64MultiArray, 'fill_level', 'fill', self._on_fill, INPUT_QOS)
 
-        self._rate_timers: dict[str, Any] = {}
         self._window_start = self._now()
-        self.create_timer(STALE_CHECK_PERIOD, self._guard('timer', self._on_stale_check))
+        self._timers_made.append(
+            self.create_timer(STALE_CHECK_PERIOD, self._guard('timer', self._on_stale_check)))
+        self._active = True
         self._make_timers()
-        self._accepted: tuple[dict[str, Any], Config, set[str]] | None = None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         self._publish_status()
-        tank = self._config.tank
-        self.get_logger().info(
-            f'monitoring ({self._hardware_id}): {tank.section.kind} section, '
-            f'{len(tank.compartments)} compartments, fills '
-            f'{", ".join(f"{c.fill:.2f}" for c in tank.compartments)}, liquid '
-            f'{tank.total_liquid_mass:.0f} kg')
+
+    def _deactivate(self) -> None:
+        """Drop the subscriptions and timers: nothing is processed or published."""
+        self._active = False
+        for sub in self._subscriptions_made:
+            self.destroy_subscription(sub)
+        for timer in (*self._timers_made, *self._rate_timers.values()):
+            self.destroy_timer(timer)
+        self._subscriptions_made, self._timers_made, self._rate_timers = [], [], {}
+
+    def _cleanup(self) -> None:
+        """Drop the estimator, the publishers and the rebuild worker (back to unconfigured).
+
+        Also after a ``_configure`` that failed half-way.
+        """
+        self._close_rebuilder()
+        for pub in getattr(self, '_publishers_made', ()):
+            self._destroy_publisher(pub)
+        self._publishers_made = []
+        callbacks = getattr(self, '_parameter_callbacks', None)
+        if callbacks is not None:
+            self.remove_on_set_parameters_callback(callbacks[0])
+            self.remove_post_set_parameters_callback(callbacks[1])
+        self._parameter_callbacks = None
+        for name in ('_estimator', '_drawing', '_rebuilder'):
+            self.__dict__.pop(name, None)
+
+    def _destroy_publisher(self, publisher: Any) -> None:
+        self.destroy_publisher(publisher)
+
+    def _close_rebuilder(self) -> None:
+        """Join the rebuild worker (after the build it may be in)."""
+        rebuilder = getattr(self, '_rebuilder', None)
+        if rebuilder is not None and not rebuilder.close(REBUILD_JOIN_TIMEOUT):
+            self.get_logger().warning(f'a rebuild did not end within {REBUILD_JOIN_TIMEOUT} s '
+                                      f'of shutdown')
 
     def _make_timers(self) -> None:
-        """(Re)create the rate-driven timers from the ``node.*`` parameters."""
+        """(Re)create the rate-driven timers from the ``node.*`` parameters (while active)."""
         for timer in self._rate_timers.values():
             self.destroy_timer(timer)
         self._rate_timers = {}
+        if not self._active:
+            return
         for key, fn in (('node.status_rate', self._publish_status),
                         ('node.diagnostics_rate', self._publish_diagnostics),
                         ('node.marker_rate', self._publish_markers)):
@@ -278,9 +335,10 @@ class MonitorNode(Node):
         stamp, received = self._last_accepted
         return stamp + max(0.0, now - received)
 
-    def _input_stamp(self, header_stamp: Any) -> float:
-        """A header stamp in s, or the mapped node clock if the stamp is zero (unset)."""
+    def _input_stamp(self, name: str, header_stamp: Any) -> float:
+        """Input ``name``'s header stamp in s (the mapped node clock if it is zero: unset)."""
         t = conv.time_to_seconds(header_stamp)
+        self._stamps[name].tick(t, self._now())
         return t if t > 0.0 else self._stamp_now()
 
     # -- callbacks --------------------------------------------------------------------------
@@ -346,19 +404,23 @@ class MonitorNode(Node):
         counters = self._counters['imu']
         counters.received += 1
         counters.window_received += 1
+        self._frequency['imu'].tick()
         decoded = conv.imu_sample_from_cdr(raw)
         if decoded is None:
             decoded = self._imu_fallback(raw)
         sample, stamp_ns = decoded
+        now = self._now()
+        self._stamps['imu'].tick(sample.stamp, now)
         out = self._call(self._estimator.update_imu, sample)
         if out is None:
             counters.rejected += 1
             counters.window_rejected += 1
             return
-        self._last_accepted = (sample.stamp, self._now())
-        self._pub_wrench.publish(self._wrench_bytes.encode(out, stamp_ns))
+        self._last_accepted = (sample.stamp, now)
+        self._pub_wrench.publish(self._output_bytes.wrench(out, stamp_ns))
         self._pub_ltr.publish(conv.float64_bytes(out.ltr))
         self._pub_ttr.publish(conv.float64_bytes(out.ttr))
+        self._pub_state.publish(self._output_bytes.state(out, stamp_ns))
         self._last_output = out
         if out.level_changed or out.level != self._published_level:
             self._publish_status()
@@ -390,6 +452,8 @@ class MonitorNode(Node):
         counters = self._counters[name]
         counters.received += 1
         counters.window_received += 1
+        if name in self._frequency:
+            self._frequency[name].tick()
 
     def _steer(self, stamp: float, angle: float) -> None:
         self._call(self._estimator.update_steering, stamp, angle)
@@ -404,7 +468,7 @@ class MonitorNode(Node):
         self._count('steering')
         angle = conv.steering_from_joint_state(msg, joint_name=self._joint_name,
                                                ratio=self._steering_ratio)
-        self._steer(self._input_stamp(msg.header.stamp), angle)
+        self._steer(self._input_stamp('steering', msg.header.stamp), angle)
 
     def _speed(self, stamp: float, speed: float) -> None:
         self._call(self._estimator.update_speed, stamp, speed)
@@ -412,11 +476,11 @@ class MonitorNode(Node):
 
     def _on_odometry(self, msg: Odometry) -> None:
         self._count('speed')
-        self._speed(self._input_stamp(msg.header.stamp), conv.speed_from_odometry(msg))
+        self._speed(self._input_stamp('speed', msg.header.stamp), conv.speed_from_odometry(msg))
 
     def _on_twist(self, msg: TwistStamped) -> None:
         self._count('speed')
-        self._speed(self._input_stamp(msg.header.stamp), conv.speed_from_twist(msg))
+        self._speed(self._input_stamp('speed', msg.header.stamp), conv.speed_from_twist(msg))
 
     def _on_fill(self, msg: Float64MultiArray) -> None:
         self._count('fill')
@@ -486,7 +550,7 @@ class MonitorNode(Node):
             problem = f'{model_window} estimator exceptions ({self._model_last_error})'
         mean = self._proc_sum / self._proc_count if self._proc_count else math.nan
         node_values = [
-            ('node.config', self._hardware_id),
+            ('node.config', str(self._config.path)),
             ('node.rebuild_state', self._rebuild_state),
             ('node.rebuilds', self._rebuilds),
             ('node.builds', self._rebuilder.builds),
@@ -502,8 +566,23 @@ class MonitorNode(Node):
             input_health_status(health, self._counters, node_name=name, hardware_id=hw),
             model_health_status(health, node_name=name, hardware_id=hw,
                                 node_values=node_values, node_problem=problem),
+            *self._topic_statuses(now),
         ]
         self._pub_diagnostics.publish(diagnostic_array(statuses, self.get_clock().now().to_msg()))
+
+    def _topic_statuses(self, now: float) -> list[Any]:
+        """``<node>: <topic> topic status`` of each sensor input, closing an update at ``now``."""
+        node = self._config.settings.node
+        rates = {'imu': node.imu_rate, 'steering': node.steering_rate, 'speed': node.speed_rate}
+        statuses = []
+        for name in _TOPIC_INPUTS:
+            summaries = [self._frequency[name].run(now, *rates[name])]
+            if name in self._stamped:
+                summaries.append(self._stamps[name].run(*node.stamp_delay))
+            statuses.append(topic_status(self._topics[name], summaries,
+                                         node_name=self.get_name(),
+                                         hardware_id=self._hardware_id))
+        return statuses
 
     def _publish_markers(self) -> None:
         """Publish ``slosh/markers`` if anyone subscribes (RViz).
@@ -538,6 +617,7 @@ class MonitorNode(Node):
         if not changed:
             return
         self._values, self._config = merged, config
+        self._hardware_id = config.hardware_id
         self._steering_ratio = float(config.params['steering.ratio'])
         self._joint_name = str(config.params['steering.joint_name'])
         log = self._loggers['parameters']
@@ -585,19 +665,11 @@ class MonitorNode(Node):
             if key in self._latest:
                 update(*self._latest[key])
         self._estimator, self._drawing = estimator, drawing
-        self._hardware_id = str(built.config.path)
+        self._hardware_id = built.config.hardware_id
         self._rebuilds += 1
         self._rebuild_state = 'idle'
         self._loggers['parameters'].info(f'estimator rebuilt in {built.seconds:.2f} s '
                                          f'and swapped in')
-
-    def destroy_node(self) -> None:
-        """Join the rebuild worker (after the build it may be in), then destroy the node."""
-        rebuilder = getattr(self, '_rebuilder', None)
-        if rebuilder is not None and not rebuilder.close(REBUILD_JOIN_TIMEOUT):
-            self.get_logger().warning(f'a rebuild did not end within {REBUILD_JOIN_TIMEOUT} s '
-                                      f'of shutdown')
-        super().destroy_node()
 
     # -- for tests and tools ----------------------------------------------------------------
     @property
@@ -619,3 +691,41 @@ class MonitorNode(Node):
     def rebuild_state(self) -> str:
         """'idle', 'building' or 'failed: ...' (the newest parameter-driven rebuild)."""
         return self._rebuild_state
+
+
+class MonitorNode(Monitor, Node):
+    """The node ``tank_slosh_monitor``: IMU, steering, speed, fill in; slosh and rollover out.
+
+    Configured and active from its constructor (``LifecycleMonitorNode``: the managed one).
+
+    Args:
+        where: What the parameters came from, for configuration error messages.
+        node_options: ``rclpy.node.Node``'s keywords (``context``, ``cli_args``,
+            ``namespace``, ``parameter_overrides``, ``use_global_arguments``, ...).
+        warm_up: Run a throwaway estimator through ``WARM_UP_SECONDS`` of a synthetic turn
+            before subscribing, so that numba compiles (or loads from its cache) every kernel
+            now rather than stalling the first IMU sample and the first prediction (seconds
+            when the cache is cold or not writable, e.g. in a read-only install).
+
+    Raises:
+        ConfigError: If the parameters do not make a valid configuration (the node is
+            destroyed again before raising).
+
+    """
+
+    def __init__(self, *, where: str | None = None, warm_up: bool = True,
+                 **node_options: Any) -> None:
+        super().__init__(NODE_NAME, **node_options)
+        try:
+            self._declare()
+            self._configure(where or f'parameters of node {self.get_fully_qualified_name()}',
+                            warm_up)
+            self._activate()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def destroy_node(self) -> None:
+        """Join the rebuild worker (after the build it may be in), then destroy the node."""
+        self._close_rebuilder()
+        super().destroy_node()
