@@ -373,6 +373,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, ros2_bag: Path, ro
         ([str(ros2_bag), '--clock', '1e9'], '--clock must be a rate in (0, 10000] Hz'),
         ([str(ros2_bag), '--wait-for', '/imu/data', '--wait-timeout', '0.2'],
          'no subscriber on /imu/data'),
+        ([str(ros2_bag), '--delay', 'nan'], '--delay must be in [0, 1e+06] s'),
         # issue 12 item 12: tracebacks before
         ([str(damaged_bag(ros2_bag, tmp_path / 'crc', 'crc'))], 'Chunk checksum mismatch'),
         ([str(damaged_bag(ros2_bag, tmp_path / 'max', f'length={2**64 - 1}'))],

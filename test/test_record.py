@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -95,3 +96,96 @@ def test_record_refuses_an_existing_bag_and_bad_names(tmp_path: Path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and needle in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ['there']
+
+
+def _states(bag: Path) -> dict[int, tuple[float, float, float]]:
+    """``/rollover/state`` of a bag: header stamp (ns) -> (LTR, TTR, predicted peak LTR)."""
+    out = {}
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/rollover/state']
+        for conn, _, raw in reader.messages(conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            v = msg.vector
+            out[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = (
+                v.x, v.y, v.z)
+    return out
+
+
+def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
+                                                                  tmp_path_factory):
+    """``play --clock`` of a synthetic J-turn into a live monitor (``use_sim_time``) while
+    ``record`` records both; ``replay`` of the recording gives the live outputs again.
+
+    Same IMU bytes, stamps and estimator: every live output has a replayed one at its stamp.
+    What can differ is when the headerless ``Float64`` steering and fill apply: the live node
+    takes them in arrival order, stamped with its clock mapped through the newest IMU sample,
+    the replay in the recorder's receive-time order (both on ``/clock``, at 1 kHz). Seen
+    here: LTR and the predicted peak LTR bit for bit equal at all 301 samples, TTR within
+    2e-5 s at the median and 0.1 s at most (a TTR is where the predicted LTR crosses 1, which
+    one steering sample applied a step apart moves). Bounds allow for a loaded host: LTR
+    within 0.01 (1e-3 at the median), the peak within 0.05, TTR 0.02 s at the median.
+    """
+    from test_bag_helpers import synth_bag
+
+    bag = synth_bag(tmp_path_factory, 'severe')
+    domain = free_domain()
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONUNBUFFERED': '1'}
+    cli = [sys.executable, '-m', 'tank_slosh_ros.cli']
+    sim = ['--ros-args', '-p', 'use_sim_time:=true']
+    monitor = subprocess.Popen([*cli, 'monitor', '--params-file', str(CONFIG), *sim], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rec = tmp_path / 'session'
+    recorder = _record(['--out', str(rec), *sim], domain)
+    try:
+        with probe_beside(monitor, domain) as (probe, executor):
+            end = time.monotonic() + 60.0
+            while probe.count_publishers('/rollover/state') < 1 or \
+                    probe.count_subscribers('/rollover/state') < 1:   # the recorder's
+                assert time.monotonic() < end and monitor.poll() is None \
+                    and recorder.poll() is None, 'monitor or recorder did not come up'
+                executor.spin_once(timeout_sec=0.05)
+            play = subprocess.run([*cli, 'play', str(bag), '--clock', '1000', '--wait-for',
+                                   '/imu/data', '--delay', '2'], env=env, capture_output=True,
+                                  text=True, timeout=120)
+            assert play.returncode == 0, play.stderr
+            time.sleep(1.0)
+            recorder.send_signal(signal.SIGINT)
+            rec_err = recorder.communicate(timeout=30)[1]
+            assert recorder.returncode == 0, rec_err
+            monitor.send_signal(signal.SIGINT)
+            mon_out = monitor.communicate(timeout=30)[0]
+            assert monitor.returncode == 0 and 'Traceback' not in mon_out, mon_out
+    finally:
+        for proc in (monitor, recorder):
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    live = _states(rec)
+    assert main(['replay', str(rec), '--config', str(CONFIG), '--out', str(tmp_path / 'r'),
+                 '--no-plots']) == 0
+    replayed = _states(tmp_path / 'r' / rec.name / f'{rec.name}_result')
+    assert len(live) > 250                                  # 3 s at 100 Hz: all but a few
+    assert set(live) <= set(replayed), len(set(live) - set(replayed))
+    d_ltr = np.array([abs(live[t][0] - replayed[t][0]) for t in live])
+    print(f'live {len(live)}, replayed {len(replayed)}; |dLTR| median {np.median(d_ltr):.2e}, '
+          f'max {d_ltr.max():.2e}')
+    assert np.median(d_ltr) < 1e-3 and d_ltr.max() < 0.01
+    # The 10 Hz prediction integrates the held steering over the 3 s horizon: its predicted
+    # peak LTR is continuous in the steering's timing, its TTR is not (finite only where the
+    # predicted peak reaches 1 within the horizon, which a small change can flip).
+    peak = np.array([(live[t][2], replayed[t][2]) for t in live])
+    both = np.isfinite(peak).all(axis=1)
+    d_peak = np.abs(peak[both, 0] - peak[both, 1])
+    ttr = np.array([(live[t][1], replayed[t][1]) for t in live])
+    finite = np.isfinite(ttr).all(axis=1)
+    d_ttr = np.abs(ttr[finite, 0] - ttr[finite, 1])
+    one_only = (np.isfinite(ttr).any(axis=1) & ~finite).sum()
+    print(f'predicted peak |d| median {np.median(d_peak):.2e}, max {d_peak.max():.2e}; TTR '
+          f'finite in both {finite.sum()}, in one only {one_only}; |dTTR| median '
+          f'{np.median(d_ttr):.2e} s, max {d_ttr.max():.2e} s')
+    assert both.sum() > 0.9 * len(live)
+    assert np.median(d_peak) < 1e-3 and d_peak.max() < 0.05
+    assert finite.sum() > 50 and one_only <= 0.1 * len(live)
+    assert np.median(d_ttr) < 0.02
+    peak_live = max(abs(v[0]) for v in live.values())
+    assert peak_live > 0.5                                  # a drive that exercises it

@@ -43,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'playing')
     parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='S',
                         help='longest wait for --wait-for, s (default 10); then exit 2')
+    parser.add_argument('--delay', type=float, default=0.0, metavar='S',
+                        help='pause S s after --wait-for, before the first message, so that '
+                             'subscribers that appear with the publishers (tank-slosh record) '
+                             'are matched (default 0; ros2 bag play --delay)')
     parser.add_argument('--quiet', action='store_true', help='print only errors')
 
 
@@ -75,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
     options = PlayOptions(rate=args.rate, loop=args.loop, clock_hz=args.clock,
                           start_offset=args.start_offset, wait_for=args.wait_for,
-                          wait_timeout=args.wait_timeout)
+                          wait_timeout=args.wait_timeout, delay=args.delay)
     remap = parse_remaps(args.remap)
     say = (lambda *_a, **_k: None) if args.quiet else print
     with BagSource(args.bag, topics=args.topics, remap=remap) as source, \

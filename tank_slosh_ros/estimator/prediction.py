@@ -107,6 +107,11 @@ def _equilibria(vehicle: Vehicle, tank: Tank) -> dict[str, np.ndarray]:
             'z_u': np.ascontiguousarray(path['z_u'])}
 
 
+_GRID_SLACK = 1e-6
+"""Slack of the prediction grid, s: ties at its instants go to the later period (a stamp of
+1.7e9 s has an ulp of 2.4e-7 s)."""
+
+
 class Predictor:
     """Time-to-rollover and peak LTR by forward prediction.
 
@@ -151,10 +156,25 @@ class Predictor:
     def reset(self) -> None:
         """Forget the last prediction time."""
         self.last = -math.inf
+        self._slot: float | None = None
 
     def due(self, stamp: float) -> bool:
-        """Whether a prediction is due at ``stamp`` (s)."""
-        return stamp - self.last >= self.period - 1e-9
+        """Whether a prediction is due at ``stamp`` (s): the first sample of a grid period.
+
+        The periods are fixed in stamp time (``_grid``), not counted from the last
+        prediction, so that which samples predict does not depend on the sample at which
+        steering and speed first became fresh: the live node (inputs in arrival order) and a
+        replay of its recording (in stamp order) predict at the same samples.
+        """
+        return self._grid(stamp) != self._slot
+
+    def _grid(self, stamp: float) -> float:
+        """The grid period that ``stamp`` (s) falls in.
+
+        A sample at one of the grid's instants (IMU samples at round times) goes to the
+        period it starts whatever the float rounding of its stamp (``_GRID_SLACK``).
+        """
+        return (stamp + _GRID_SLACK) // self.period
 
     def _step(self, speed: float) -> float:
         """RK4 step at ``speed`` (m/s), s: ``self.step``, else ``rollover.prediction_step``.
@@ -198,6 +218,7 @@ class Predictor:
             ValueError: If ``slosh`` has not four values for every compartment.
         """
         self.last = stamp
+        self._slot = self._grid(stamp)
         if speed < _MIN_SPEED:
             return math.nan, math.inf
         if isinstance(slosh, np.ndarray):

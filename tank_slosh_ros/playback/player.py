@@ -133,6 +133,9 @@ class PlayOptions:
         start_offset: Skip this much of the bag's start, s.
         wait_for: Published topics that need a matched subscriber before playing starts.
         wait_timeout: Longest wait for them, s.
+        delay: Pause after the wait, before the first message, s (``ros2 bag play --delay``):
+            time for subscribers that appear with the player's publishers, such as
+            ``tank-slosh record``'s, to be matched.
         node_name: Name of the player's node.
     """
 
@@ -142,6 +145,7 @@ class PlayOptions:
     start_offset: float = 0.0
     wait_for: Sequence[str] = ()
     wait_timeout: float = 10.0
+    delay: float = 0.0
     node_name: str = 'tank_slosh_player'
 
     def __post_init__(self) -> None:
@@ -156,6 +160,8 @@ class PlayOptions:
                                 f'{self.start_offset!r}')
         if not (math.isfinite(self.wait_timeout) and self.wait_timeout >= 0.0):
             raise PlaybackError(f'--wait-timeout must be >= 0 s, got {self.wait_timeout!r}')
+        if not (math.isfinite(self.delay) and 0.0 <= self.delay <= MAX_OFFSET):
+            raise PlaybackError(f'--delay must be in [0, {MAX_OFFSET:g}] s, got {self.delay!r}')
 
 
 @dataclass
@@ -274,7 +280,7 @@ class Player:
         should_stop = stop.is_set
         source, opts = self.source, self.options
         stats = PlayStats(dict.fromkeys((source.plans[i].topic for i in self._publishers), 0))
-        if not self._wait_for_subscribers(should_stop):
+        if not self._wait_for_subscribers(should_stop) or stop.wait(opts.delay):
             stats.interrupted = True
             return stats
         period_ns = source.end_time - self._start_ns

@@ -69,10 +69,11 @@ def time_to_seconds(stamp: Time) -> float:
         stamp: The time, ``sec`` + ``nanosec``.
 
     Returns:
-        Seconds, s.
+        Seconds, s: the stamp in ns times 1e-9, the double ``replay`` computes from a bag's
+        ns, so that the live node and a replay of its recording see the same stamps.
 
     """
-    return stamp.sec + stamp.nanosec * 1e-9
+    return (stamp.sec * 1_000_000_000 + stamp.nanosec) * 1e-9
 
 
 def seconds_to_time(seconds: float, out: Time | None = None) -> Time:
@@ -123,7 +124,7 @@ def imu_sample_from_cdr(raw: bytes) -> tuple[ImuSample, int] | None:
     """A serialized ``Imu`` message as an estimator sample, without a message object.
 
     Gives exactly what ``imu_to_sample`` gives for the deserialized message (the stamp is
-    computed the same way, ``sec + nanosec * 1e-9``); no checks beyond the layout.
+    computed the same way, ``ns * 1e-9``); no checks beyond the layout.
 
     Args:
         raw: The message as CDR with its 4-byte encapsulation header (what an rclpy
@@ -141,7 +142,7 @@ def imu_sample_from_cdr(raw: bytes) -> tuple[ImuSample, int] | None:
     ns, frame, v = decoded
     sec, nanosec = divmod(ns, 1_000_000_000)
     return ImuSample(
-        stamp=sec + nanosec * 1e-9,
+        stamp=ns * 1e-9,
         frame_id=frame,
         orientation=v[0:4],
         orientation_covariance=v[4:13],
