@@ -140,7 +140,6 @@ def imu_sample_from_cdr(raw: bytes) -> tuple[ImuSample, int] | None:
     if decoded is None:
         return None
     ns, frame, v = decoded
-    sec, nanosec = divmod(ns, 1_000_000_000)
     return ImuSample(
         stamp=ns * 1e-9,
         frame_id=frame,
