@@ -123,6 +123,10 @@ def test_monitor_settings_defaults_and_values(tmp_path):
     ('    estimator:\n      input_timeout: 0.001\n', r'estimator.input_timeout = 0.001 is out'),
     ('    warning:\n      ltr_bandwidth: 0.0\n', r'warning.ltr_bandwidth = 0.0 is out of range'),
     ('    warning:\n      static_bandwidth: 0.0\n', r'warning.static_bandwidth = 0.0 is out'),
+    # issue 16: the topic statuses' windows are [min, max] pairs
+    ('    node:\n      imu_rate: [200.0, 50.0]\n', r'node.imu_rate must be \[min, max\]'),
+    ('    node:\n      stamp_delay: [-1.0]\n', r'node.stamp_delay must be \[min, max\]'),
+    ('    node:\n      speed_rate: [-1.0, 5.0]\n', r'node.speed_rate\[0\] = -1.0 is out'),
 ])
 def test_bad_monitor_settings_name_the_key(tmp_path, extra, match):
     with pytest.raises(ConfigError, match=match):
@@ -151,3 +155,11 @@ def test_issue12_a_device_is_not_read_as_a_config():
     """Item 13: ``info /dev/zero`` read until memory ran out."""
     with pytest.raises(ConfigError, match='/dev/zero: not a regular file'):
         load_config('/dev/zero')
+
+
+def test_issue16_hardware_id_is_the_vehicles_name(tmp_path):
+    assert load_config(CONFIG / 'tank_semitrailer.yaml').hardware_id == 'tank_semitrailer'
+    named = load_config(_write(tmp_path, GOOD + '    node:\n      hardware_id: truck_7\n'))
+    assert named.hardware_id == 'truck_7'
+    node = load_config(_write(tmp_path, GOOD)).settings.node
+    assert (node.imu_rate, node.stamp_delay) == ((50.0, 1000.0), (-1.0, 5.0))

@@ -111,3 +111,24 @@ def test_the_command_line_the_launch_file_builds_runs(tmp_path: Path, lifecycle:
     assert code == 0, output
     assert 'Traceback' not in output
     assert '[INFO]' not in output                 # --log-level warn took effect
+
+
+def test_the_readmes_launch_arguments_are_the_launch_files():
+    """The README's table of launch arguments names each argument with its default."""
+    text = (ROOT / 'README.md').read_text()
+    table = text.split('| argument | default | meaning |\n| --- | --- | --- |\n', 1)[1]
+    documented = {}
+    for row in table.split('\n\n', 1)[0].splitlines():
+        names, defaults = (cell.strip() for cell in row.strip('|').split('|')[:2])
+        names = [n.strip('` ') for n in names.split(',')]
+        values = [d.strip('` ') for d in defaults.split(',')]
+        documented.update(zip(names, values if len(values) == len(names) else
+                              values * len(names), strict=True))
+    assert set(documented) == set(ARGUMENTS)
+    for name, default in ARGUMENTS.items():
+        if name == 'params_file':
+            assert 'tank_semitrailer.yaml' in documented[name]
+        elif default == '':
+            assert documented[name] == 'none', name
+        else:
+            assert documented[name] == default, name
