@@ -53,6 +53,7 @@ figures: $(STAMP)
 # estimator's kernels do not notice a change of physics/_kernels.py that they call.
 clean-cache:
 	find tank_slosh_ros -name '*.nbi' -delete -o -name '*.nbc' -delete
+	$(BIN)/python -c 'import shutil, tank_slosh_ros.model_cache as m; d = m.cache_dir(); d and shutil.rmtree(d, ignore_errors=True)' 2>/dev/null || true
 
 clean: clean-cache
 	rm -rf $(VENV) build install log demo_output figures_output *.egg-info

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from tank_slosh_ros.estimator import _kernels
+from tank_slosh_ros.model_cache import load_or_build
 from tank_slosh_ros.physics import slosh
 from tank_slosh_ros.physics.tank import Tank
 from tank_slosh_ros.physics.vehicle import Vehicle
@@ -51,9 +52,10 @@ _OMEGA_H = 0.25
 def _tank_slosh(tank: Tank) -> slosh.TankSlosh:
     """``TankSlosh.from_tank``, cached per tank and fills (the models are immutable).
 
-    A replay of many bags of one vehicle in one process builds each fill's model once.
+    A replay of many bags of one vehicle in one process builds each fill's model once, and
+    ``model_cache`` keeps it on disk for the next process.
     """
-    return slosh.TankSlosh.from_tank(tank)
+    return load_or_build('tank_slosh', (tank,), lambda: slosh.TankSlosh.from_tank(tank))
 
 
 def _tables(plane: slosh._PlanarSlosh, n: int) -> tuple[np.ndarray, np.ndarray]:

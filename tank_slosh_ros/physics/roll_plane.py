@@ -71,7 +71,12 @@ _cache: dict[tuple, object] = {}
 
 
 def _cached(key: tuple, build):
-    """``build()`` memoised on ``key`` (slosh models and loci cost 0.1-0.5 s to build)."""
+    """``build()`` memoised on ``key`` in memory and on disk (``model_cache``).
+
+    Slosh models and loci cost 0.1-0.5 s to build.
+    """
+    from tank_slosh_ros.model_cache import load_or_build
+
     try:
         hit = _cache.get(key)
     except TypeError:  # an unhashable section: no caching
@@ -79,7 +84,7 @@ def _cached(key: tuple, build):
     if hit is None:
         if len(_cache) >= _CACHE_SIZE:
             _cache.clear()
-        hit = _cache[key] = build()
+        hit = _cache[key] = load_or_build(f'roll_plane_{key[0]}', key, build)
     return hit
 
 
