@@ -34,6 +34,7 @@ setup(
         'PyYAML>=6.0',
         'numba>=0.60,<0.69',        # minor-fenced: kernels with _nrt=False (test_kernels_nrt)
         'rosbags>=0.11.9,<0.12',    # minor-fenced: bag.mcap, bag.reader use its internals
+        'ruamel.yaml>=0.18',        # calibrate: the new parameter file, comments kept
         'ruamel.yaml.clib>=0.2.8',  # rosbags' metadata.yaml through the C loader (faster)
         'orjson>=3.12',             # the table's floats (bag.outputs._csv_rows: its layout)
         'tqdm>=4.66',

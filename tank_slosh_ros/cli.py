@@ -21,7 +21,7 @@ EXIT_USAGE = 2
 # Every subcommand is a module of ``tank_slosh_ros.commands`` (protocol in its docstring),
 # listed in --help order.
 COMMANDS = ('info', 'figures', 'simulate', 'synth', 'monitor', 'play', 'record', 'replay',
-            'validate', 'demo', 'compile')
+            'validate', 'calibrate', 'demo', 'compile')
 
 
 def build_parser() -> argparse.ArgumentParser:

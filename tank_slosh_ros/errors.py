@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ['ConfigError', 'TankSloshError']
+__all__ = ['ConfigError', 'NotIdentifiableError', 'TankSloshError']
 
 
 class TankSloshError(Exception):
@@ -11,3 +11,7 @@ class TankSloshError(Exception):
 
 class ConfigError(TankSloshError, ValueError):
     """A configuration file or parameter is missing, unknown, mistyped or out of range."""
+
+
+class NotIdentifiableError(TankSloshError, ValueError):
+    """The drives do not hold what a calibration estimate needs (the message says what)."""

@@ -87,20 +87,6 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
             mounted on its side with its +y up, its z along base_link -y).
         frozen_stamps: Every IMU header stamp the first one (a broken driver clock).
     """
-    store = get_typestore(Stores.ROS2_JAZZY)
-    imu_t = store.types['sensor_msgs/msg/Imu']
-    header_t = store.types['std_msgs/msg/Header']
-    time_t = store.types['builtin_interfaces/msg/Time']
-    vec_t = store.types['geometry_msgs/msg/Vector3']
-    quat_t = store.types['geometry_msgs/msg/Quaternion']
-    f64_t = store.types['std_msgs/msg/Float64']
-    odom_t = store.types['nav_msgs/msg/Odometry']
-    twist_cov_t = store.types['geometry_msgs/msg/TwistWithCovariance']
-    twist_t = store.types['geometry_msgs/msg/Twist']
-    pose_cov_t = store.types['geometry_msgs/msg/PoseWithCovariance']
-    pose_t = store.types['geometry_msgs/msg/Pose']
-    point_t = store.types['geometry_msgs/msg/Point']
-
     x_zero = x_imu if x_zero is None else x_zero
     n = round(duration * rate)
     t = np.arange(n) / rate
@@ -121,6 +107,34 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
         w_x, w_y, w_z = w_x, w_z, -w_y
     steer = steer_gain * np.arctan(a_ref * STEER_LENGTH / speed**2)
 
+    _write_bag(path, t, np.column_stack([f_x, f_y, f_z]), np.column_stack([w_x, w_y, w_z]),
+               np.full(n, speed), r, steer, storage=storage, frame_id=frame_id,
+               frozen_stamps=frozen_stamps)
+    return {'t': t, 'a_ref': a_ref, 'r': r, 'steer': steer}
+
+
+def _write_bag(path: Path, t: np.ndarray, force: np.ndarray, rate: np.ndarray,
+               speed: np.ndarray, yaw_rate: np.ndarray, steer: np.ndarray, *,
+               storage: str = 'mcap',
+               frame_id: str = 'imu_link', frozen_stamps: bool = False) -> None:
+    """IMU at the samples of ``t`` (specific force, rate: ``(n, 3)`` in the IMU frame),
+    steering (road-wheel angle, rad) and odometry (``speed`` m/s, ``yaw_rate`` rad/s) at
+    50 Hz, as a ROS 2 bag."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    imu_t = store.types['sensor_msgs/msg/Imu']
+    header_t = store.types['std_msgs/msg/Header']
+    time_t = store.types['builtin_interfaces/msg/Time']
+    vec_t = store.types['geometry_msgs/msg/Vector3']
+    quat_t = store.types['geometry_msgs/msg/Quaternion']
+    f64_t = store.types['std_msgs/msg/Float64']
+    odom_t = store.types['nav_msgs/msg/Odometry']
+    twist_cov_t = store.types['geometry_msgs/msg/TwistWithCovariance']
+    twist_t = store.types['geometry_msgs/msg/Twist']
+    pose_cov_t = store.types['geometry_msgs/msg/PoseWithCovariance']
+    pose_t = store.types['geometry_msgs/msg/Pose']
+    point_t = store.types['geometry_msgs/msg/Point']
+    n = len(t)
+    rate_hz = (n - 1) / (t[-1] - t[0])
     def stamp(sec: float):
         ns = EPOCH_NS + round(sec * 1e9)
         return time_t(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -135,7 +149,7 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
         c_imu = writer.add_connection('/imu/data', imu_t.__msgtype__, typestore=store)
         c_steer = writer.add_connection('/steering_angle', f64_t.__msgtype__, typestore=store)
         c_odom = writer.add_connection('/odom', odom_t.__msgtype__, typestore=store)
-        step = max(1, round(rate / 50.0))
+        step = max(1, round(rate_hz / 50.0))
         for k in range(n):
             sec = float(t[k])
             ns = EPOCH_NS + round(sec * 1e9)
@@ -148,18 +162,55 @@ def write_drive(path: Path, *, speed: float = 15.0, steer_gain: float = 1.0,
                                                 orientation=quat_t(x=0.0, y=0.0, z=0.0,
                                                                    w=1.0)),
                                     covariance=np.zeros(36)),
-                    twist=twist_cov_t(twist=twist_t(linear=vec_t(x=speed, y=0.0, z=0.0),
+                    twist=twist_cov_t(twist=twist_t(linear=vec_t(x=float(speed[k]), y=0.0, z=0.0),
                                                     angular=vec_t(x=0.0, y=0.0,
-                                                                  z=float(r[k]))),
+                                                                  z=float(yaw_rate[k]))),
                                       covariance=np.zeros(36)))
                 writer.write(c_odom, ns, store.serialize_cdr(odom, odom_t.__msgtype__))
             msg = imu_t(
                 header=header(0.0 if frozen_stamps else sec, frame_id),
                 orientation=quat_t(x=0.0, y=0.0, z=0.0, w=1.0),
                 orientation_covariance=no_orientation,
-                angular_velocity=vec_t(x=float(w_x[k]), y=float(w_y[k]), z=float(w_z[k])),
+                angular_velocity=vec_t(x=float(rate[k, 0]), y=float(rate[k, 1]),
+                                        z=float(rate[k, 2])),
                 angular_velocity_covariance=cov,
-                linear_acceleration=vec_t(x=float(f_x[k]), y=float(f_y[k]), z=float(f_z[k])),
+                linear_acceleration=vec_t(x=float(force[k, 0]), y=float(force[k, 1]),
+                                            z=float(force[k, 2])),
                 linear_acceleration_covariance=cov)
             writer.write(c_imu, ns + 1_000_000, store.serialize_cdr(msg, imu_t.__msgtype__))
-    return {'t': t, 'a_ref': a_ref, 'r': r, 'steer': steer}
+
+
+def start_stop(t: np.ndarray, *, accel: float = 1.2, brake: float = 1.5, wait: float = 3.0,
+               pull: float = 6.0, cruise: float = 4.0) -> np.ndarray:
+    """Forward acceleration of a straight start and stop, m/s²: stand ``wait`` s, pull away
+    at ``accel`` for ``pull`` s, cruise ``cruise`` s, brake at ``brake`` to a stop, stand."""
+    a = np.zeros_like(t)
+    a[(t >= wait) & (t < wait + pull)] = accel
+    stop = wait + pull + cruise
+    a[(t >= stop) & (t < stop + accel * pull / brake)] = -brake
+    return a
+
+
+def write_start_stop(path: Path, *, rotation: tuple[float, float, float], seed: int = 1,
+                     duration: float = 25.0, rate: float = 200.0, accel_noise: float = 0.05,
+                     gyro_noise: float = 0.002, **profile: float) -> dict[str, np.ndarray]:
+    """A straight start and stop on a level road (``start_stop``), the IMU mounted at
+    ``rotation`` = ``[roll, pitch, yaw]`` (rad, ``R = Rz Ry Rx`` maps IMU axes to base_link):
+    it reads ``f = R^T (a_x, 0, g)`` and ``ω = 0`` plus white noise; odometry at 50 Hz."""
+    n = round(duration * rate)
+    t = np.arange(n) / rate
+    a_x = start_stop(t, **profile)
+    speed = np.concatenate(([0.0], np.cumsum(0.5 * (a_x[1:] + a_x[:-1]) / rate)))
+    speed = np.maximum(speed, 0.0)
+    roll, pitch, yaw = rotation
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))
+    rot = (np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+         @ np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+         @ np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]]))
+    rng = np.random.default_rng(seed)
+    f_b = np.column_stack([a_x, np.zeros(n), np.full(n, G)])
+    force = f_b @ rot + rng.normal(0.0, accel_noise, (n, 3))       # rows: R^T f_b
+    gyro = rng.normal(0.0, gyro_noise, (n, 3))
+    _write_bag(path, t, force, gyro, speed, np.zeros(n), np.zeros(n))
+    return {'t': t, 'a_x': a_x, 'speed': speed}

@@ -21,8 +21,6 @@ FLEET_COLUMNS = ('max_level', 'peak_ltr', 'min_ttr', 'warn_s', 'error_s', 'stale
 
 def add_input_arguments(parser: argparse.ArgumentParser) -> None:
     """Bags, configuration, topics and types (shared with ``validate``)."""
-    from tank_slosh_ros.bag.typestore import DEFAULT_TYPESTORE, TYPESTORES
-
     parser.add_argument('bags', nargs='+', type=Path, metavar='BAG',
                         help='rosbag2 folder, .mcap/.db3/.bag file, or a folder of bags')
     parser.add_argument('--config', type=Path, required=True, metavar='CONFIG.yaml',
@@ -31,6 +29,13 @@ def add_input_arguments(parser: argparse.ArgumentParser) -> None:
                         help='output folder; each bag writes DIR/<bag name>/')
     parser.add_argument('--overwrite', action='store_true',
                         help='replace existing DIR/<bag name>/ folders')
+    add_topic_arguments(parser)
+
+
+def add_topic_arguments(parser: argparse.ArgumentParser) -> None:
+    """Topics and types of the inputs (shared with ``validate`` and ``calibrate``)."""
+    from tank_slosh_ros.bag.typestore import DEFAULT_TYPESTORE, TYPESTORES
+
     t = parser.add_argument_group('topics (a leading / is optional)')
     t.add_argument('--topic-imu', default='/imu/data', metavar='TOPIC',
                    help='sensor_msgs/Imu topic (default /imu/data)')

@@ -1,0 +1,92 @@
+"""The calibration report: Markdown with the estimates, and a plot of before against after."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from tank_slosh_ros.calibrate.mounting import (
+    DriveSignals,
+    MountingEstimate,
+    rotation_matrix,
+    speed_at,
+)
+
+__all__ = ['write_report']
+
+
+def _deg(x: float) -> str:
+    return f'{math.degrees(x):+.3f}°'
+
+
+def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
+                 configured: Sequence[float], mounting: MountingEstimate | None,
+                 reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
+    """``folder/report.md`` and ``folder/mounting.png``; returns the report's path.
+
+    The plot: for the drive with the most samples, the specific force in ``base_link`` by the
+    configured and by the calibrated mounting against what the odometry says it must be
+    (``f_x = du/dt``, ``f_y = 0``, ``f_z = g`` on a straight level road): SI units.
+    """
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    lines = ['# Calibration report', '', f'Configuration: `{config}`', '',
+             'Drives: ' + ', '.join(f'`{d.name}` ({d.t[-1] - d.t[0]:.1f} s)' if len(d.t)
+                                    else f'`{d.name}` (no IMU)' for d in drives), '']
+    if mounting is not None:
+        lines += ['## IMU mounting (`imu.rotation`, R = Rz(yaw) Ry(pitch) Rx(roll))', '',
+                  '| angle | configured | calibrated | 95 % interval | windows | drives |',
+                  '| --- | --- | --- | --- | --- | --- |']
+        for name, before, est in zip(('roll', 'pitch', 'yaw'), configured,
+                                     (mounting.roll, mounting.pitch, mounting.yaw),
+                                     strict=True):
+            if est is None:
+                lines.append(f'| {name} | {_deg(before)} | kept | | 0 | |')
+                continue
+            lines.append(f'| {name} | {_deg(before)} | {_deg(est.value)} | '
+                         f'[{_deg(est.low)}, {_deg(est.high)}] | {est.windows} | '
+                         f'{", ".join(est.drives)} |')
+        single = [n for n, e in zip(('roll', 'pitch', 'yaw'),
+                                    (mounting.roll, mounting.pitch, mounting.yaw),
+                                    strict=True) if e is not None and e.windows == 1]
+        if single:
+            lines += ['', f'From one window only: {", ".join(single)} (its interval is the '
+                      'sensor noise; a road grade or bank at that place is not averaged out).']
+    for reason in reasons:
+        lines += ['', f'Not identified: {reason}. The configured value is kept.']
+    lines += ['', '## Not identified by this version', '']
+    lines += [f'- {what} (`{name}`): kept as configured.' for name, what in kept]
+    if mounting is not None and drives:
+        d = max(drives, key=lambda x: len(x.t))
+        _, accel = speed_at(d)
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9.0, 7.0), dpi=100)
+        t = d.t - d.t[0]
+        for label, rot, style in (('configured', configured, ':'),
+                                  ('calibrated', mounting.rotation(configured[2]), '-')):
+            f_b = d.force @ rotation_matrix(*rot).T
+            for k, ax in enumerate(axes):
+                ax.plot(t, f_b[:, k], ls=style, lw=0.8, label=f'f_{"xyz"[k]}, {label}')
+        axes[0].plot(t, accel, color='k', lw=1.0, label='du/dt (odometry)')
+        axes[1].axhline(0.0, color='k', lw=1.0)
+        axes[2].axhline(9.80665, color='k', lw=1.0)
+        for ax, unit in zip(axes, ('f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]'), strict=True):
+            ax.set_ylabel(unit)
+            ax.grid(True, lw=0.3)
+            ax.legend(loc='upper right', fontsize=7)
+        axes[0].set_title(f'{d.name}: specific force in base_link by each mounting',
+                          fontsize=9)
+        axes[-1].set_xlabel('t [s]')
+        fig.tight_layout()
+        fig.savefig(folder / 'mounting.png', format='png', metadata={'Software': None})
+        plt.close(fig)
+        lines += ['', '![specific force by each mounting](mounting.png)']
+    report = folder / 'report.md'
+    report.write_text('\n'.join(lines) + '\n')
+    return report
+
+

@@ -1,0 +1,91 @@
+"""``tank-slosh calibrate``: the IMU mounting from recorded drives, into a new parameter file."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+HELP = 'identify the IMU mounting from recorded drives and write a calibrated parameter file'
+DESCRIPTION = (
+    'Read the drives (ROS 2 or ROS 1 bags, with the topics and types options of replay) and '
+    'identify the IMU mounting imu.rotation: roll and pitch from gravity at standstill, yaw '
+    'from the direction of straight-line acceleration and braking (odometry speed), each with '
+    'a 95 %% interval. NEW.yaml is CONFIG with that value replaced (keys and comments kept, '
+    'the change marked with a comment naming the drives), written only if it is a valid '
+    'configuration. Steering ratio, cornering stiffness, roll stiffness and damping and C.G. '
+    'height are not identified by this version: they keep their configured values. Drives '
+    'without a standstill or a straight acceleration: one line and exit status 2.')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``tank-slosh calibrate``."""
+    from tank_slosh_ros.commands.replay import add_topic_arguments
+
+    parser.add_argument('bags', nargs='+', type=Path, metavar='BAG',
+                        help='rosbag2 folder, .mcap/.db3/.bag file, or a folder of bags')
+    parser.add_argument('--config', type=Path, required=True, metavar='CONFIG.yaml',
+                        help='the vehicle configuration the drives are calibrated against')
+    parser.add_argument('--out', type=Path, required=True, metavar='NEW.yaml',
+                        help='the calibrated parameter file to write (must not exist)')
+    parser.add_argument('--report', type=Path, metavar='DIR',
+                        help='also write DIR/report.md and DIR/mounting.png')
+    add_topic_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Calibrate; exit 0, or 2 with the reason when nothing could be identified."""
+    from tank_slosh_ros.bag.reader import find_bags
+    from tank_slosh_ros.bag.typestore import load_typestore
+    from tank_slosh_ros.calibrate import (
+        NOT_IDENTIFIED,
+            estimate_mounting,
+        read_drive,
+        write_parameter_file,
+    )
+    from tank_slosh_ros.calibrate.report import write_report
+    from tank_slosh_ros.commands.replay import input_topics
+    from tank_slosh_ros.config import load_config
+    from tank_slosh_ros.errors import ConfigError, NotIdentifiableError
+
+    if args.out.exists():
+        raise ConfigError(f'{args.out} exists: calibrate writes a new file')
+    config = load_config(args.config)
+    typestore = load_typestore(args.typestore, msg_dir=args.msg_dir)
+    inputs = input_topics(args, config)
+    drives = [read_drive(p, typestore=typestore, inputs=inputs) for p in find_bags(args.bags)]
+    configured = tuple(config.params['imu.rotation'])
+    try:
+        mounting = estimate_mounting(drives)
+        reasons = [mounting.yaw_reason] if mounting.yaw_reason else []
+    except NotIdentifiableError as exc:
+        mounting, reasons = None, [str(exc)]
+    if args.report is not None:
+        report = write_report(args.report, config=args.config, drives=drives,
+                              configured=configured, mounting=mounting, reasons=reasons,
+                              kept=NOT_IDENTIFIED)
+        print(f'wrote {report}')
+    if mounting is None:
+        print(f'tank-slosh calibrate: {reasons[0]}; nothing written', file=sys.stderr)
+        return 2
+    found = [e for e in (mounting.roll, mounting.pitch, mounting.yaw) if e is not None]
+    names = sorted({n for e in found for n in e.drives})
+    width = max(e.half_width for e in found)
+    which = 'calibrated' if mounting.yaw is not None else 'roll and pitch calibrated'
+    write_parameter_file(args.config, args.out, {'imu.rotation': (
+        mounting.rotation(configured[2]), f'{which} from {", ".join(names)} (95 %: ±'
+                                          f'{math.degrees(width):.2f} deg)')})
+    for name, est in zip(('roll', 'pitch', 'yaw'), (mounting.roll, mounting.pitch,
+                                                     mounting.yaw), strict=True):
+        if est is None:
+            print(f'imu.rotation {name:5s} kept as configured '
+                  f'({math.degrees(configured[2]):+.3f} deg): {reasons[0]}')
+            continue
+        print(f'imu.rotation {name:5s} {math.degrees(est.value):+9.3f} deg  95 % '
+              f'[{math.degrees(est.low):+.3f}, {math.degrees(est.high):+.3f}]  '
+              f'({est.windows} window{"s" if est.windows != 1 else ""})')
+    for _, what in NOT_IDENTIFIED:
+        print(f'not identified by this version, kept as configured: {what}')
+    print(f'wrote {args.out}')
+    return 0

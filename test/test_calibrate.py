@@ -1,0 +1,131 @@
+"""``tank-slosh calibrate``: the IMU mounting from drives that our model did not generate.
+
+The drives are straight starts and stops written with rosbags and numpy alone
+(``independent_drives.write_start_stop``: a kinematic body on a level road, the IMU mounted
+at a known rotation, white noise of a good automotive IMU); the real recording is the ROS 1
+bag in ``../shared/data`` (a small robot, no truck).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from independent_drives import write_drive, write_start_stop
+
+from tank_slosh_ros.bag.topics import InputTopics
+from tank_slosh_ros.bag.typestore import load_typestore
+from tank_slosh_ros.calibrate import estimate_mounting, read_drive, rotation_matrix
+from tank_slosh_ros.cli import main
+from tank_slosh_ros.config import load_config
+from tank_slosh_ros.errors import NotIdentifiableError
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'tank_semitrailer.yaml'
+REAL = ROOT.parent / 'shared' / 'data' / 'robot_localization_test2.bag'
+TRUTH = (math.radians(90.0), math.radians(1.5), math.radians(2.0))
+"""The issue's mounting: rolled by 90° (on its side), yawed by 2°, and pitched a little."""
+
+
+def _drives(folder: Path, rotation, seeds=(1, 2), **profile):
+    paths = []
+    for seed in seeds:
+        path = folder / f'start_stop_{seed}'
+        write_start_stop(path, rotation=rotation, seed=seed, **profile)
+        paths.append(path)
+    return paths
+
+
+def _read(paths):
+    store = load_typestore()
+    return [read_drive(p, typestore=store, inputs=InputTopics()) for p in paths]
+
+
+def test_rotation_matrix_is_rz_ry_rx():
+    r, p, y = 0.3, -0.2, 1.1
+    rot = rotation_matrix(r, p, y)
+    assert np.allclose(rot @ rot.T, np.eye(3), atol=1e-15)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
+    # gravity in the IMU frame, R^T e_z, is (-sin p, cos p sin r, cos p cos r)
+    assert np.allclose(rot.T @ [0, 0, 1], [-math.sin(p), math.cos(p) * math.sin(r),
+                                         math.cos(p) * math.cos(r)], atol=1e-15)
+
+
+@pytest.mark.parametrize('truth', [TRUTH, (0.0, math.radians(-3.0), math.radians(179.0))],
+                         ids=['rolled_90_yawed_2', 'pitched_yawed_179'])
+def test_mounting_recovered_within_half_a_degree_inside_its_interval(tmp_path, truth):
+    """Two drives (four standstills, two pull-aways, two brakings): each angle within 0.5°
+    (the issue's bound) and the truth inside the reported 95 % interval.  Yaw 179° checks
+    the wrap at ±180° (windows on both sides of it)."""
+    est = estimate_mounting(_read(_drives(tmp_path, truth)))
+    for e, true in zip((est.roll, est.pitch, est.yaw), truth, strict=True):
+        error = (e.value - true + math.pi) % (2 * math.pi) - math.pi
+        assert abs(math.degrees(error)) < 0.5, (math.degrees(e.value), math.degrees(true))
+        assert e.windows == 4 and len(e.drives) == 2
+        # the truth inside the interval (symmetric about the estimate)
+        assert abs(error) <= e.half_width, (math.degrees(error), math.degrees(e.half_width))
+
+
+def test_no_standstill_is_refused_with_its_reason(tmp_path):
+    write_drive(tmp_path / 'cruise', speed=15.0, duration=10.0)     # never stops
+    with pytest.raises(NotIdentifiableError, match='no standstill of 1 s'):
+        estimate_mounting(_read([tmp_path / 'cruise']))
+
+
+def test_no_straight_acceleration_keeps_the_configured_yaw(tmp_path):
+    est = estimate_mounting(_read(_drives(tmp_path, TRUTH, seeds=(3,), accel=0.0)))
+    assert est.yaw is None and 'yaw not identifiable' in est.yaw_reason
+    assert abs(math.degrees(est.roll.value - TRUTH[0])) < 0.5
+    assert est.rotation(0.25)[2] == 0.25
+
+
+def test_cli_writes_a_valid_file_with_the_inputs_keys_and_comments(tmp_path, capsys):
+    paths = _drives(tmp_path, TRUTH)
+    out, report = tmp_path / 'new.yaml', tmp_path / 'report'
+    assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out', str(out),
+                 '--report', str(report)]) == 0
+    printed = capsys.readouterr().out
+    assert 'not identified by this version, kept as configured: axle cornering' in printed
+    new = load_config(out)
+    assert np.allclose(new.params['imu.rotation'], TRUTH, atol=math.radians(0.5))
+    old = load_config(CONFIG)
+    assert {k: v for k, v in new.params.items() if k != 'imu.rotation'} == \
+        {k: v for k, v in old.params.items() if k != 'imu.rotation'}
+    before, after = CONFIG.read_text().splitlines(), out.read_text().splitlines()
+    changed = [(a, b) for a, b in zip(before, after, strict=True) if a != b]
+    assert len(changed) == 1 and 'rotation:' in changed[0][1]         # every comment kept
+    assert 'calibrated from start_stop_1, start_stop_2' in changed[0][1]
+    assert 'was [0.0, 0.0, 0.0]' in changed[0][1]
+    text = (report / 'report.md').read_text()
+    assert '| yaw |' in text and (report / 'mounting.png').stat().st_size > 10_000
+    # an existing target is never overwritten
+    assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out',
+                 str(out)]) == 2
+    assert 'exists' in capsys.readouterr().err
+
+
+def test_cli_without_a_standstill_is_one_line_and_exit_2(tmp_path, capsys):
+    write_drive(tmp_path / 'cruise', speed=15.0, duration=10.0)
+    out = tmp_path / 'new.yaml'
+    assert main(['calibrate', str(tmp_path / 'cruise'), '--config', str(CONFIG), '--out',
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'no standstill' in err[0] and not out.exists()
+
+
+@pytest.mark.skipif(not REAL.is_file(), reason='the shared recordings are not beside the repo')
+def test_the_real_recording_gives_roll_and_pitch_and_says_why_not_yaw(tmp_path, capsys):
+    """The ROS 1 bag of a small robot: it stands still at the start and the end, but never
+    accelerates straight for 1 s, so roll and pitch are identified (from one window, a wide
+    interval) and the yaw is kept, with the reason."""
+    out = tmp_path / 'robot.yaml'
+    assert main(['calibrate', str(REAL), '--config', str(CONFIG), '--out', str(out),
+                 '--topic-imu', '/imu/data', '--topic-speed',
+                 '/jackal_velocity_controller/odom', '--report', str(tmp_path / 'r')]) == 0
+    printed = capsys.readouterr().out
+    assert 'yaw   kept as configured' in printed and 'no straight acceleration' in printed
+    roll, pitch, yaw = load_config(out).params['imu.rotation']
+    assert yaw == 0.0 and abs(roll) < math.radians(10) and abs(pitch) < math.radians(10)
+    assert 'From one window only: roll, pitch' in (tmp_path / 'r' / 'report.md').read_text()
