@@ -129,3 +129,88 @@ def test_the_real_recording_gives_roll_and_pitch_and_says_why_not_yaw(tmp_path, 
     roll, pitch, yaw = load_config(out).params['imu.rotation']
     assert yaw == 0.0 and abs(roll) < math.radians(10) and abs(pitch) < math.radians(10)
     assert 'From one window only: roll, pitch' in (tmp_path / 'r' / 'report.md').read_text()
+
+
+# -- steering ----------------------------------------------------------------------------
+def _scaled_steering(src: Path, dst: Path, factor: float) -> None:
+    """A copy of ``src`` whose ``/steering_angle`` (``Float64``) reads ``factor`` times the
+    road-wheel angle: the topic of a truck whose steering ratio is ``factor`` (rosbags only)."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(src) as reader, Writer(dst, version=9) as writer:
+        out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+               for c in reader.connections}
+        for conn, ns, raw in reader.messages():
+            if conn.topic == '/steering_angle':
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+                msg.data *= factor
+                raw = store.serialize_cdr(msg, conn.msgtype)
+            writer.write(out[conn.id], ns, raw)
+
+
+@pytest.fixture(scope='module')
+def steady_turns(tmp_path_factory) -> list[Path]:
+    """Our model's truck in steady turns at 10 and 18 m/s (radius 60 and 150 m), its steering
+    topic 15 % more than the road-wheel angle (the issue's "steering ratio +15 %")."""
+    from tank_slosh_ros.bag.synth import write_synthetic_bag
+
+    folder = tmp_path_factory.mktemp('steady')
+    paths = []
+    for speed, radius in ((10.0, 60.0), (18.0, 150.0)):
+        raw = folder / f'raw_{speed:g}'
+        write_synthetic_bag(load_config(CONFIG), 'steady_turn', raw, speed=speed,
+                            overrides={'radius': radius, 'duration': 25.0}, imu_rate=100.0)
+        paths.append(folder / f'turn_{speed:g}')
+        _scaled_steering(raw, paths[-1], 1.15)
+    return paths
+
+
+def test_steering_ratio_recovered_within_5_percent(steady_turns, tmp_path, capsys):
+    """Ratio 1.15 (configured 1.0) within 5 % and inside its interval; the understeer gradient
+    from the two speeds near the model's own (the synthesised truck is the model)."""
+    out = tmp_path / 'new.yaml'
+    # no standstill in these drives: the mounting is kept, the steering still calibrated
+    assert main(['calibrate', *map(str, steady_turns), '--config', str(CONFIG), '--out',
+                 str(out), '--report', str(tmp_path / 'r')]) == 0
+    printed = capsys.readouterr().out
+    assert 'kept as configured: IMU mounting not identifiable' in printed
+    ratio = load_config(out).params['steering.ratio']
+    assert ratio == pytest.approx(1.15, rel=0.05), printed   # 1.174 seen
+    assert load_config(out).params['imu.rotation'] == [0.0, 0.0, 0.0]
+    text = (tmp_path / 'r' / 'report.md').read_text()
+    assert '| steering.ratio | 1 |' in text
+    line = next(ln for ln in printed.splitlines() if ln.startswith('steering.ratio'))
+    low, high = (float(v) for v in line.split('[')[1].split(']')[0].split(','))
+    assert low <= 1.15 <= high, line
+
+
+def test_steering_of_a_truck_the_model_is_not(tmp_path):
+    """A kinematic truck (no tyre slip, wheelbase 5 m, its steering 1.3 times the kinematic
+    angle) in steady turns at 10 and 18 m/s, written with rosbags alone: with the calibrated
+    ratio, the configured model's steady yaw rate per topic angle is the measured one within
+    5 % at both speeds (it was 1.3 x 5 m / 3.9 m = 1.67 times too high before)."""
+    from independent_drives import steady_turn
+
+    from tank_slosh_ros.calibrate import estimate_steering, model_steady_gain
+    from tank_slosh_ros.estimator import Estimator
+
+    paths = []
+    for speed in (10.0, 18.0):
+        paths.append(tmp_path / f'kin_{speed:g}')
+        write_drive(paths[-1], speed=speed, steer_gain=1.3, duration=30.0, rate=100.0,
+                    x_imu=0.0, profile=lambda t: steady_turn(t, start=3.0, hold=15.0,
+                                                             level=1.5))
+    drives = _read(paths)
+    observer = Estimator(load_config(CONFIG)).observer
+    gain = lambda u: observer.linear(u)[4][0]    # noqa: E731  (rad/s per rad)
+    est = estimate_steering(drives, rotation=np.eye(3), configured_ratio=1.0,
+                            model=model_steady_gain(gain))
+    for speed in (10.0, 18.0):
+        # the kinematic truck: r = a / u for the topic angle 1.3 atan(a L / u²)
+        a = 1.5
+        measured = (a / speed) / (1.3 * math.atan(a * 5.0 / speed**2))
+        modelled = gain(speed) / est.ratio.value
+        assert modelled == pytest.approx(measured, rel=0.05), (speed, est.ratio)
+    assert est.ratio.windows == 2 and est.speeds == pytest.approx((10.0, 18.0), abs=0.1)

@@ -346,6 +346,11 @@ def test_issue12_fill_flood_is_coalesced(harness):
     """
     harness.stream(1.0, 1.2, 100.0, speed=10.0)
     m60 = -_liquid_force_z(harness) / G
+    # A cold model build takes 0.1-0.5 s; with the disk model cache warm it takes ~0, and
+    # then every request would be built before the next came: hold each build 0.15 s.
+    rebuilder = harness.node._rebuilder
+    build = rebuilder._build
+    rebuilder._build = lambda config: time.sleep(0.3) or build(config)
     floods = [[0.2 + 0.03 * j] * 3 for j in range(20)]
     t, builds, rss, threads = 1.2, [], [], set()
     for _ in range(3):
@@ -366,7 +371,7 @@ def test_issue12_fill_flood_is_coalesced(harness):
     harness.stream(t, t + 0.2, 100.0, speed=10.0)
     m = -_liquid_force_z(harness) / G
     assert m == pytest.approx(m60 * floods[-1][0] / 0.6, rel=0.01)
-    assert rss[2] - rss[0] <= 20.0, rss
+    assert rss[2] - rss[0] <= 20.0, (rss, builds)
 
 
 def _paced(harness, seconds: float, rate: float) -> dict[str, DiagnosticStatus]:

@@ -29,6 +29,7 @@ the estimate is flagged as from a single window.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,8 +39,17 @@ from scipy import stats
 
 from tank_slosh_ros.errors import NotIdentifiableError
 
-__all__ = ['AngleEstimate', 'DriveSignals', 'MountingEstimate', 'estimate_mounting',
-           'rotation_matrix', 'speed_at']
+__all__ = [
+    'DriveSignals',
+    'Estimate',
+    'MountingEstimate',
+    'estimate_mounting',
+    'mean_interval',
+    'rotation_matrix',
+    'smoothed',
+    'speed_at',
+    'windows',
+]
 
 G = 9.80665
 STANDSTILL_SPEED = 0.05
@@ -74,6 +84,8 @@ class DriveSignals:
         rate: ``(n, 3)`` angular velocity in the IMU frame, rad/s.
         speed_t: Odometry stamps, s (increasing).
         speed: Odometry forward speed, m/s.
+        steer_t: Steering stamps, s (increasing).
+        steer: Road-wheel angle by the configured ``steering.ratio``, rad (+left).
     """
 
     name: str
@@ -82,15 +94,17 @@ class DriveSignals:
     rate: np.ndarray
     speed_t: np.ndarray
     speed: np.ndarray
+    steer_t: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    steer: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)
-class AngleEstimate:
-    """One angle with its 95 % interval.
+class Estimate:
+    """One identified value with its 95 % interval.
 
     Attributes:
-        value: rad.
-        low, high: The interval, rad.
+        value: The value (an angle in rad, a ratio: as its parameter).
+        low, high: The interval, in the value's unit.
         windows: Windows it was estimated from.
         drives: Names of the drives they lie in.
     """
@@ -103,7 +117,7 @@ class AngleEstimate:
 
     @property
     def half_width(self) -> float:
-        """Half the interval, rad."""
+        """Half the interval, in the value's unit."""
         return 0.5 * (self.high - self.low)
 
 
@@ -117,9 +131,9 @@ class MountingEstimate:
         yaw_reason: Why the yaw is ``None`` ('' otherwise).
     """
 
-    roll: AngleEstimate
-    pitch: AngleEstimate
-    yaw: AngleEstimate | None
+    roll: Estimate
+    pitch: Estimate
+    yaw: Estimate | None
     yaw_reason: str = ''
 
     def rotation(self, configured_yaw: float) -> tuple[float, float, float]:
@@ -141,7 +155,7 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def _windows(mask: np.ndarray, t: np.ndarray, min_length: float) -> list[np.ndarray]:
+def windows(mask: np.ndarray, t: np.ndarray, min_length: float) -> list[np.ndarray]:
     """Index arrays of the runs of ``mask`` that last at least ``min_length`` s."""
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
     runs = [np.arange(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True)]
@@ -161,11 +175,11 @@ def speed_at(drive: DriveSignals) -> tuple[np.ndarray, np.ndarray]:
     return u, (ahead - behind) / SPEED_SMOOTHING
 
 
-def _smoothed(values: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Moving average of ``values`` (``(n,)`` or ``(n, k)``) over ``SMOOTHING`` s."""
+def smoothed(values: np.ndarray, t: np.ndarray, span: float = SMOOTHING) -> np.ndarray:
+    """Moving average of ``values`` (``(n,)`` or ``(n, k)``) over ``span`` s."""
     if len(t) < 2:
         return values
-    width = max(1, round(SMOOTHING / float(np.median(np.diff(t)))))
+    width = max(1, round(span / float(np.median(np.diff(t)))))
     kernel = np.ones(width) / width
     if values.ndim == 1:
         return np.convolve(values, kernel, mode='same')
@@ -176,8 +190,8 @@ def _blocks(t: np.ndarray) -> int:
     return max(1, int((t[-1] - t[0]) / BLOCK))
 
 
-def _interval(values: Sequence[float], single_sigma: float, names: Sequence[str]
-              ) -> AngleEstimate:
+def mean_interval(values: Sequence[float], single_sigma: float, names: Sequence[str]
+              ) -> Estimate:
     """The mean of per-window estimates with Student's t 95 % interval.
 
     With one window, its own noise bound ``single_sigma`` (rad) gives the interval.
@@ -189,7 +203,7 @@ def _interval(values: Sequence[float], single_sigma: float, names: Sequence[str]
         half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
     else:
         half = 1.96 * single_sigma
-    return AngleEstimate(mean, mean - half, mean + half, len(v), tuple(dict.fromkeys(names)))
+    return Estimate(mean, mean - half, mean + half, len(v), tuple(dict.fromkeys(names)))
 
 
 def estimate_mounting(drives: Sequence[DriveSignals]) -> MountingEstimate:
@@ -207,9 +221,9 @@ def estimate_mounting(drives: Sequence[DriveSignals]) -> MountingEstimate:
         u, _ = speed_at(d)
         norm = np.linalg.norm(d.force, axis=1)
         still = ((np.abs(u) < STANDSTILL_SPEED)
-                 & (np.linalg.norm(_smoothed(d.rate, d.t), axis=1) < STANDSTILL_RATE)
-                 & (np.abs(_smoothed(norm, d.t) - G) < STANDSTILL_FORCE))
-        for w in _windows(still, d.t, MIN_WINDOW):
+                 & (np.linalg.norm(smoothed(d.rate, d.t), axis=1) < STANDSTILL_RATE)
+                 & (np.abs(smoothed(norm, d.t) - G) < STANDSTILL_FORCE))
+        for w in windows(still, d.t, MIN_WINDOW):
             biases.append(d.rate[w].mean(axis=0))
             unit = d.force[w] / norm[w, None]
             g = unit.mean(axis=0)
@@ -224,18 +238,18 @@ def estimate_mounting(drives: Sequence[DriveSignals]) -> MountingEstimate:
             f'IMU mounting not identifiable: no standstill of {MIN_WINDOW:g} s in the drives '
             f'(odometry speed below {STANDSTILL_SPEED:g} m/s, rotation below '
             f'{STANDSTILL_RATE:g} rad/s)')
-    roll = _interval(rolls, roll_sigma, names)
-    pitch = _interval(pitches, pitch_sigma, names)
+    roll = mean_interval(rolls, roll_sigma, names)
+    pitch = mean_interval(pitches, pitch_sigma, names)
     level = rotation_matrix(roll.value, pitch.value, 0.0)   # Ry(pitch) Rx(roll)
     bias = np.mean(biases, axis=0)                          # the gyro's, rad/s
 
     yaws, yaw_names, yaw_sigma = [], [], 0.0
     for d in drives:
         _, a = speed_at(d)
-        turning = np.linalg.norm(_smoothed(d.rate - bias, d.t), axis=1)
+        turning = np.linalg.norm(smoothed(d.rate - bias, d.t), axis=1)
         moving = (np.abs(a) >= MIN_ACCELERATION) & (turning < STRAIGHT_RATE)
         f_l = d.force @ level.T
-        for w in _windows(moving, d.t, MIN_WINDOW):
+        for w in windows(moving, d.t, MIN_WINDOW):
             sx, sy = float(np.sum(a[w] * f_l[w, 0])), float(np.sum(a[w] * f_l[w, 1]))
             yaws.append(math.atan2(-sy, sx))
             # residual across the direction of acceleration, per block of samples
@@ -248,4 +262,4 @@ def estimate_mounting(drives: Sequence[DriveSignals]) -> MountingEstimate:
             f'IMU yaw not identifiable: no straight acceleration or braking of '
             f'{MIN_WINDOW:g} s at {MIN_ACCELERATION:g} m/s² or more in the drives (rotation '
             f'below {STRAIGHT_RATE:g} rad/s, from the odometry speed)'))
-    return MountingEstimate(roll, pitch, _interval(yaws, yaw_sigma, yaw_names))
+    return MountingEstimate(roll, pitch, mean_interval(yaws, yaw_sigma, yaw_names))

@@ -32,7 +32,7 @@ def _parameters_node(doc: Any, path: Path) -> Any:
 
 
 def write_parameter_file(source: Path, target: Path,
-                         changes: Mapping[str, tuple[Sequence[float], str]]) -> Path:
+                         changes: Mapping[str, tuple[float | Sequence[float], str]]) -> Path:
     """Write ``target``: ``source`` with the dotted parameters of ``changes`` replaced.
 
     Args:
@@ -59,10 +59,13 @@ def write_parameter_file(source: Path, target: Path,
         group, key = name.split('.', 1)
         section = params.setdefault(group, CommentedMap())
         old = section.get(key)
-        seq = CommentedSeq([round(float(v), 7) for v in value])   # 1e-7: far below a sensor's
-        seq.fa.set_flow_style()
-        section[key] = seq
-        was = f'; was {list(old)}' if old is not None else ''
+        if isinstance(value, int | float):
+            section[key] = round(float(value), 6)
+        else:
+            seq = CommentedSeq([round(float(v), 7) for v in value])  # 1e-7: below a sensor's
+            seq.fa.set_flow_style()
+            section[key] = seq
+        was = '' if old is None else f'; was {list(old) if isinstance(old, list) else old}'
         section.yaml_add_eol_comment(f'{comment}{was}', key, column=42)
     text = io.StringIO()
     yaml.dump(doc, text)

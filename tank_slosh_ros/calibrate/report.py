@@ -12,6 +12,7 @@ from tank_slosh_ros.calibrate.mounting import (
     rotation_matrix,
     speed_at,
 )
+from tank_slosh_ros.calibrate.steering import SteeringEstimate
 
 __all__ = ['write_report']
 
@@ -22,6 +23,7 @@ def _deg(x: float) -> str:
 
 def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  configured: Sequence[float], mounting: MountingEstimate | None,
+                 steering: SteeringEstimate | None, configured_ratio: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
     """``folder/report.md`` and ``folder/mounting.png``; returns the report's path.
 
@@ -57,6 +59,19 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
         if single:
             lines += ['', f'From one window only: {", ".join(single)} (its interval is the '
                       'sensor noise; a road grade or bank at that place is not averaged out).']
+    if steering is not None:
+        r, k = steering.ratio, steering.understeer
+        lines += ['', '## Steering (`steering.ratio`; understeer gradient K, reported only)', '',
+                  '| quantity | configured model | calibrated | 95 % interval | steady turns |',
+                  '| --- | --- | --- | --- | --- |',
+                  f'| steering.ratio | {configured_ratio:g} | {r.value:.4f} | '
+                  f'[{r.low:.4f}, {r.high:.4f}] | {r.windows} |',
+                  f'| K, rad s²/m | {steering.model_understeer:+.3e} | ' + (
+                      f'{k.value:+.3e} | [{k.low:+.3e}, {k.high:+.3e}] | {k.windows} |'
+                      if k is not None else 'not identified (3 turns over 3 m/s needed) | | |'),
+                  '', f'Effective wheelbase of the configured model: '
+                  f'{steering.model_wheelbase:.3f} m. Steady turns at '
+                  + ', '.join(f'{u:.1f}' for u in steering.speeds) + ' m/s.']
     for reason in reasons:
         lines += ['', f'Not identified: {reason}. The configured value is kept.']
     lines += ['', '## Not identified by this version', '']

@@ -7,16 +7,18 @@ import math
 import sys
 from pathlib import Path
 
-HELP = 'identify the IMU mounting from recorded drives and write a calibrated parameter file'
+HELP = ('identify the IMU mounting and the steering ratio from recorded drives, into a '
+        'calibrated parameter file')
 DESCRIPTION = (
     'Read the drives (ROS 2 or ROS 1 bags, with the topics and types options of replay) and '
-    'identify the IMU mounting imu.rotation: roll and pitch from gravity at standstill, yaw '
-    'from the direction of straight-line acceleration and braking (odometry speed), each with '
-    'a 95 %% interval. NEW.yaml is CONFIG with that value replaced (keys and comments kept, '
-    'the change marked with a comment naming the drives), written only if it is a valid '
-    'configuration. Steering ratio, cornering stiffness, roll stiffness and damping and C.G. '
-    'height are not identified by this version: they keep their configured values. Drives '
-    'without a standstill or a straight acceleration: one line and exit status 2.')
+    'identify the IMU mounting imu.rotation (roll and pitch from gravity at standstill, yaw '
+    'from the direction of straight-line acceleration and braking) and the effective '
+    'steering.ratio (steady turns; the understeer gradient too where they are at two '
+    'speeds, reported), each with a 95 %% interval. NEW.yaml is CONFIG with those values '
+    'replaced (keys and comments kept, each change marked with a comment naming the drives), '
+    'written only if it is a valid configuration. Cornering stiffness, roll stiffness and '
+    'damping and C.G. height are not identified by this version: they keep their configured '
+    'values. Drives from which nothing can be identified: one line and exit status 2.')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,14 +42,19 @@ def run(args: argparse.Namespace) -> int:
     from tank_slosh_ros.bag.typestore import load_typestore
     from tank_slosh_ros.calibrate import (
         NOT_IDENTIFIED,
-            estimate_mounting,
+        estimate_mounting,
+        estimate_steering,
+        model_steady_gain,
         read_drive,
+        rotation_matrix,
         write_parameter_file,
     )
     from tank_slosh_ros.calibrate.report import write_report
+    from tank_slosh_ros.calibrate.steering import MIN_SPEED_SPREAD
     from tank_slosh_ros.commands.replay import input_topics
     from tank_slosh_ros.config import load_config
     from tank_slosh_ros.errors import ConfigError, NotIdentifiableError
+    from tank_slosh_ros.estimator import Estimator
 
     if args.out.exists():
         raise ConfigError(f'{args.out} exists: calibrate writes a new file')
@@ -56,36 +63,66 @@ def run(args: argparse.Namespace) -> int:
     inputs = input_topics(args, config)
     drives = [read_drive(p, typestore=typestore, inputs=inputs) for p in find_bags(args.bags)]
     configured = tuple(config.params['imu.rotation'])
+    ratio_c = float(config.params['steering.ratio'])
+    reasons: list[str] = []
     try:
         mounting = estimate_mounting(drives)
-        reasons = [mounting.yaw_reason] if mounting.yaw_reason else []
+        reasons += [mounting.yaw_reason] if mounting.yaw_reason else []
     except NotIdentifiableError as exc:
-        mounting, reasons = None, [str(exc)]
+        mounting = None
+        reasons.append(str(exc))
+    rotation = mounting.rotation(configured[2]) if mounting is not None else configured
+    observer = Estimator(config).observer
+    try:
+        steering = estimate_steering(
+            drives, rotation=rotation_matrix(*rotation), configured_ratio=ratio_c,
+            model=model_steady_gain(lambda u: observer.linear(u)[4][0]))
+    except NotIdentifiableError as exc:
+        steering = None
+        reasons.append(str(exc))
     if args.report is not None:
         report = write_report(args.report, config=args.config, drives=drives,
-                              configured=configured, mounting=mounting, reasons=reasons,
-                              kept=NOT_IDENTIFIED)
+                              configured=configured, mounting=mounting, steering=steering,
+                              configured_ratio=ratio_c, reasons=reasons, kept=NOT_IDENTIFIED)
         print(f'wrote {report}')
-    if mounting is None:
-        print(f'tank-slosh calibrate: {reasons[0]}; nothing written', file=sys.stderr)
+    if mounting is None and steering is None:
+        print(f'tank-slosh calibrate: {"; ".join(reasons)}; nothing written', file=sys.stderr)
         return 2
-    found = [e for e in (mounting.roll, mounting.pitch, mounting.yaw) if e is not None]
-    names = sorted({n for e in found for n in e.drives})
-    width = max(e.half_width for e in found)
-    which = 'calibrated' if mounting.yaw is not None else 'roll and pitch calibrated'
-    write_parameter_file(args.config, args.out, {'imu.rotation': (
-        mounting.rotation(configured[2]), f'{which} from {", ".join(names)} (95 %: ±'
-                                          f'{math.degrees(width):.2f} deg)')})
-    for name, est in zip(('roll', 'pitch', 'yaw'), (mounting.roll, mounting.pitch,
-                                                     mounting.yaw), strict=True):
-        if est is None:
-            print(f'imu.rotation {name:5s} kept as configured '
-                  f'({math.degrees(configured[2]):+.3f} deg): {reasons[0]}')
-            continue
-        print(f'imu.rotation {name:5s} {math.degrees(est.value):+9.3f} deg  95 % '
-              f'[{math.degrees(est.low):+.3f}, {math.degrees(est.high):+.3f}]  '
-              f'({est.windows} window{"s" if est.windows != 1 else ""})')
+    changes = {}
+    if mounting is not None:
+        found = [e for e in (mounting.roll, mounting.pitch, mounting.yaw) if e is not None]
+        names = sorted({n for e in found for n in e.drives})
+        width = max(e.half_width for e in found)
+        which = 'calibrated' if mounting.yaw is not None else 'roll and pitch calibrated'
+        changes['imu.rotation'] = (rotation, f'{which} from {", ".join(names)} (95 %: ±'
+                                             f'{math.degrees(width):.2f} deg)')
+        for name, est in zip(('roll', 'pitch', 'yaw'), (mounting.roll, mounting.pitch,
+                                                         mounting.yaw), strict=True):
+            if est is None:
+                print(f'imu.rotation {name:5s} kept as configured '
+                      f'({math.degrees(configured[2]):+.3f} deg): {mounting.yaw_reason}')
+                continue
+            print(f'imu.rotation {name:5s} {math.degrees(est.value):+9.3f} deg  95 % '
+                  f'[{math.degrees(est.low):+.3f}, {math.degrees(est.high):+.3f}]  '
+                  f'({est.windows} window{"s" if est.windows != 1 else ""})')
+    if steering is not None:
+        est = steering.ratio
+        changes['steering.ratio'] = (est.value, f'calibrated from {", ".join(est.drives)} '
+                                                f'(95 %: [{est.low:.4g}, {est.high:.4g}])')
+        print(f'steering.ratio {est.value:.4f}  95 % [{est.low:.4f}, {est.high:.4f}]  '
+              f'({est.windows} steady turns at {min(steering.speeds):.1f}-'
+              f'{max(steering.speeds):.1f} m/s; configured {ratio_c:g})')
+        k = steering.understeer
+        print('understeer gradient ' + (
+            f'{k.value:+.2e} rad s²/m, 95 % [{k.low:+.2e}, {k.high:+.2e}]' if k is not None
+            else f'not identified (it needs 3 steady turns spread over '
+                 f'{MIN_SPEED_SPREAD:g} m/s of speed)')
+            + f'; the configured model\'s {steering.model_understeer:+.2e} (reported only: '
+              'the cornering stiffnesses keep their values)')
+    for reason in reasons:
+        print(f'kept as configured: {reason}')
     for _, what in NOT_IDENTIFIED:
         print(f'not identified by this version, kept as configured: {what}')
+    write_parameter_file(args.config, args.out, changes)
     print(f'wrote {args.out}')
     return 0
