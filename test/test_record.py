@@ -138,9 +138,16 @@ def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
     recorder = _record(['--out', str(rec), *sim], domain)
     try:
         with probe_beside(monitor, domain) as (probe, executor):
+            # The recorder subscribes to a topic once it sees a publisher: offer the inputs
+            # (best effort, which any player's QoS serves) and wait until both the monitor
+            # and the recorder subscribe, so that no IMU sample is lost to discovery.
+            offers = [probe.create_publisher(kind, topic, qos_profile_sensor_data)
+                      for kind, topic in ((Imu, '/imu/data'), (Float64, '/steering_angle'),
+                                          (Odometry, '/odom'))]
             end = time.monotonic() + 60.0
             while probe.count_publishers('/rollover/state') < 1 or \
-                    probe.count_subscribers('/rollover/state') < 1:   # the recorder's
+                    probe.count_subscribers('/rollover/state') < 1 or \
+                    any(p.get_subscription_count() < 2 for p in offers):
                 assert time.monotonic() < end and monitor.poll() is None \
                     and recorder.poll() is None, 'monitor or recorder did not come up'
                 executor.spin_once(timeout_sec=0.05)
@@ -166,9 +173,10 @@ def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
     replayed = _states(tmp_path / 'r' / rec.name / f'{rec.name}_result')
     assert len(live) > 250                                  # 3 s at 100 Hz: all but a few
     # the IMU is best effort to the recorder too: an IMU message it missed has a live output
-    # and none replayed (seen: the last one, once)
+    # and none replayed (seen: the last one, once); one missed at the start would leave the
+    # replay's filters a transient behind, hence the subscriptions made before playing
     missing = set(live) - set(replayed)
-    assert len(missing) <= 3, len(missing)
+    assert len(missing) <= 3, sorted(missing)
     live = {t: v for t, v in live.items() if t not in missing}
     d_ltr = np.array([abs(live[t][0] - replayed[t][0]) for t in live])
     print(f'live {len(live)}, replayed {len(replayed)}; |dLTR| median {np.median(d_ltr):.2e}, '
