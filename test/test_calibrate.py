@@ -214,3 +214,32 @@ def test_steering_of_a_truck_the_model_is_not(tmp_path):
         modelled = gain(speed) / est.ratio.value
         assert modelled == pytest.approx(measured, rel=0.05), (speed, est.ratio)
     assert est.ratio.windows == 2 and est.speeds == pytest.approx((10.0, 18.0), abs=0.1)
+
+
+# -- lever arm ---------------------------------------------------------------------------
+@pytest.mark.parametrize('x_imu, x_zero', [(-7.85, -10.5), (0.0, -4.0), (-12.0, -10.5)])
+def test_the_lever_arm_of_a_kinematic_truck(tmp_path, x_imu, x_zero):
+    """The issue's drive (a steady turn and three lane changes, 15 m/s) of a kinematic truck,
+    written with rosbags alone: ``x_imu - x_zero`` within 0.1 m and inside its interval."""
+    from tank_slosh_ros.calibrate.lever import estimate_lever
+
+    write_drive(tmp_path / 'drive', speed=15.0, duration=45.0, rate=100.0, x_imu=x_imu,
+                x_zero=x_zero)
+    est = estimate_lever(_read([tmp_path / 'drive']), rotation=np.eye(3))
+    assert est.value == pytest.approx(x_imu - x_zero, abs=0.1)
+    assert est.low <= x_imu - x_zero <= est.high, est
+
+
+def test_cli_says_when_the_lever_arm_sign_differs(tmp_path, capsys):
+    """The shipped configuration puts the IMU 3.75 m ahead of the semitrailer's axles; a truck
+    whose IMU is 1.5 m behind them is told so (and imu.position is not changed)."""
+    paths = [tmp_path / f'behind_{speed:g}' for speed in (12.0, 18.0)]
+    for path, speed in zip(paths, (12.0, 18.0), strict=True):
+        write_drive(path, speed=speed, duration=45.0, rate=100.0, x_imu=-13.1, x_zero=-11.6)
+    out = tmp_path / 'new.yaml'
+    assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out',
+                 str(out)]) == 0     # the steering ratio is found, the lever arm is checked
+    printed = capsys.readouterr().out
+    line = next(ln for ln in printed.splitlines() if ln.startswith('imu lever arm'))
+    assert 'THE SIGN DIFFERS' in line and 'configured +3.75 m' in line, line
+    assert load_config(out).params['imu.position'] == [-7.85, 0.0, 1.3]

@@ -10,6 +10,7 @@ yet: they keep their configured values, and the report says so.
 - :mod:`.drives` reads a bag's IMU and odometry with the readers of ``replay``;
 - :mod:`.mounting` estimates the mounting;
 - :mod:`.steering` the steering ratio and the understeer gradient;
+- :mod:`.lever` checks the sign of the IMU's lever arm (``imu.position`` x, not changed);
 - :mod:`.paramfile` writes the new parameter file, the input's keys and comments kept;
 - :mod:`.report` writes the Markdown report and its plot.
 """

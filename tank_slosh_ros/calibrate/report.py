@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tank_slosh_ros.calibrate.mounting import (
     DriveSignals,
+    Estimate,
     MountingEstimate,
     rotation_matrix,
     speed_at,
@@ -24,6 +25,7 @@ def _deg(x: float) -> str:
 def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  configured: Sequence[float], mounting: MountingEstimate | None,
                  steering: SteeringEstimate | None, configured_ratio: float,
+                 lever: Estimate | None, configured_lever: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
     """``folder/report.md`` and ``folder/mounting.png``; returns the report's path.
 
@@ -72,6 +74,11 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                   '', f'Effective wheelbase of the configured model: '
                   f'{steering.model_wheelbase:.3f} m. Steady turns at '
                   + ', '.join(f'{u:.1f}' for u in steering.speeds) + ' m/s.']
+    if lever is not None:
+        lines += ['', '## IMU lever arm (a check of `imu.position` x, not changed)', '',
+                  f'`x_imu - x_0` (x_0: the IMU unit\'s point without lateral velocity) from '
+                  f'the lane changes: {lever.value:+.2f} m, 95 % [{lever.low:+.2f}, '
+                  f'{lever.high:+.2f}]; the configuration says {configured_lever:+.2f} m.']
     for reason in reasons:
         lines += ['', f'Not identified: {reason}. The configured value is kept.']
     lines += ['', '## Not identified by this version', '']

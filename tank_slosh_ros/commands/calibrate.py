@@ -49,12 +49,14 @@ def run(args: argparse.Namespace) -> int:
         rotation_matrix,
         write_parameter_file,
     )
+    from tank_slosh_ros.calibrate.lever import estimate_lever
     from tank_slosh_ros.calibrate.report import write_report
     from tank_slosh_ros.calibrate.steering import MIN_SPEED_SPREAD
     from tank_slosh_ros.commands.replay import input_topics
     from tank_slosh_ros.config import load_config
     from tank_slosh_ros.errors import ConfigError, NotIdentifiableError
     from tank_slosh_ros.estimator import Estimator
+    from tank_slosh_ros.estimator.estimator import zero_slip_x
 
     if args.out.exists():
         raise ConfigError(f'{args.out} exists: calibrate writes a new file')
@@ -80,10 +82,18 @@ def run(args: argparse.Namespace) -> int:
     except NotIdentifiableError as exc:
         steering = None
         reasons.append(str(exc))
+    try:
+        lever = estimate_lever(drives, rotation=rotation_matrix(*rotation))
+    except NotIdentifiableError as exc:
+        lever = None
+        reasons.append(str(exc))
+    zero_x = zero_slip_x(config.require_vehicle(), observer.on_trailer)
+    lever_c = float(config.params['imu.position'][0]) - zero_x
     if args.report is not None:
         report = write_report(args.report, config=args.config, drives=drives,
                               configured=configured, mounting=mounting, steering=steering,
-                              configured_ratio=ratio_c, reasons=reasons, kept=NOT_IDENTIFIED)
+                              configured_ratio=ratio_c, lever=lever, configured_lever=lever_c,
+                              reasons=reasons, kept=NOT_IDENTIFIED)
         print(f'wrote {report}')
     if mounting is None and steering is None:
         print(f'tank-slosh calibrate: {"; ".join(reasons)}; nothing written', file=sys.stderr)
@@ -119,6 +129,13 @@ def run(args: argparse.Namespace) -> int:
                  f'{MIN_SPEED_SPREAD:g} m/s of speed)')
             + f'; the configured model\'s {steering.model_understeer:+.2e} (reported only: '
               'the cornering stiffnesses keep their values)')
+    if lever is not None:
+        agrees = (lever.low > 0.0) == (lever_c > 0.0) or lever.low <= 0.0 <= lever.high
+        print(f'imu lever arm x - x_0 {lever.value:+.2f} m, 95 % [{lever.low:+.2f}, '
+              f'{lever.high:+.2f}]; configured {lever_c:+.2f} m (imu.position x '
+              f'{lever_c + zero_x:+.2f} m, x_0 {zero_x:+.2f} m): '
+              + ('consistent' if agrees else 'THE SIGN DIFFERS: check imu.position (not '
+                 'changed)'))
     for reason in reasons:
         print(f'kept as configured: {reason}')
     for _, what in NOT_IDENTIFIED:

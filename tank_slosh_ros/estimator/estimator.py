@@ -55,7 +55,7 @@ from tank_slosh_ros.estimator.types import EstimatorOutput, ImuSample, Level
 from tank_slosh_ros.estimator.warning import WarningState, stage_time_constant
 from tank_slosh_ros.physics.sections import G0
 
-__all__ = ['Estimator']
+__all__ = ['Estimator', 'zero_slip_x']
 
 _OMEGA_DOT_TAU = 0.05
 """Low-pass time constant of the angular acceleration from the gyro, s: -3 dB at 3.2 Hz, above
@@ -131,7 +131,7 @@ _SPEED_LIMIT = (-20.0, 70.0)
 """Plausible forward speed, m/s."""
 
 
-def _zero_slip_x(vehicle, on_trailer: bool) -> float:
+def zero_slip_x(vehicle, on_trailer: bool) -> float:
     """X (m, base_link) of the point without lateral velocity of the IMU's unit.
 
     The cornering-stiffness weighted mean x of the unit's unsteered axle groups (the semitrailer's
@@ -206,7 +206,7 @@ class Estimator:
         cp[_kernels.CP_G_BAD] = _GRAVITY_BAD
         cp[_kernels.CP_G_GOOD] = _GRAVITY_GOOD
         cp[_kernels.CP_G_MIN], cp[_kernels.CP_G_MAX] = _GRAVITY_MAGNITUDE
-        cp[_kernels.CP_ZERO] = _zero_slip_x(vehicle, self.observer.on_trailer)
+        cp[_kernels.CP_ZERO] = zero_slip_x(vehicle, self.observer.on_trailer)
         cp[_kernels.CP_GATE] = YAW_ACCEL_GATE
         cp[_kernels.CP_Q_AGREE] = math.cos(_ORIENTATION_AGREE)
         cp[_kernels.CP_TAU_LTR] = stage_time_constant(settings.warning.ltr_bandwidth)
