@@ -111,30 +111,16 @@ def _states(bag: Path) -> dict[int, tuple[float, float, float]]:
     return out
 
 
-def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
-                                                                  tmp_path_factory):
-    """``play --clock`` of a synthetic J-turn into a live monitor (``use_sim_time``) while
-    ``record`` records both; ``replay`` of the recording gives the live outputs again.
-
-    Same IMU bytes, stamps and estimator: every live output has a replayed one at its stamp.
-    What can differ is when the headerless ``Float64`` steering and fill apply: the live node
-    takes them in arrival order, stamped with its clock mapped through the newest IMU sample,
-    the replay in the recorder's receive-time order (both on ``/clock``, at 1 kHz). Seen
-    here: LTR and the predicted peak LTR bit for bit equal at all 301 samples, TTR within
-    2e-5 s at the median and 0.1 s at most (a TTR is where the predicted LTR crosses 1, which
-    one steering sample applied a step apart moves). Bounds allow for a loaded host: LTR
-    within 0.01 (1e-3 at the median), the peak within 0.05, TTR 0.02 s at the median.
-    """
-    from test_bag_helpers import synth_bag
-
-    bag = synth_bag(tmp_path_factory, 'severe')
+def _live_session(bag: Path, folder: Path) -> tuple[dict, dict]:
+    """Monitor and recorder on ``/clock``, ``bag`` played into them; the live
+    ``/rollover/state`` (recorded) and that of the recording's replay."""
     domain = free_domain()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONUNBUFFERED': '1'}
     cli = [sys.executable, '-m', 'tank_slosh_ros.cli']
     sim = ['--ros-args', '-p', 'use_sim_time:=true']
     monitor = subprocess.Popen([*cli, 'monitor', '--params-file', str(CONFIG), *sim], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    rec = tmp_path / 'session'
+    rec = folder / 'session'
     recorder = _record(['--out', str(rec), *sim], domain)
     try:
         with probe_beside(monitor, domain) as (probe, executor):
@@ -167,10 +153,43 @@ def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-    live = _states(rec)
-    assert main(['replay', str(rec), '--config', str(CONFIG), '--out', str(tmp_path / 'r'),
+    assert main(['replay', str(rec), '--config', str(CONFIG), '--out', str(folder / 'r'),
                  '--no-plots']) == 0
-    replayed = _states(tmp_path / 'r' / rec.name / f'{rec.name}_result')
+    return _states(rec), _states(folder / 'r' / rec.name / f'{rec.name}_result')
+
+
+def test_issue16_record_a_live_session_and_replay_reproduces_it(tmp_path: Path,
+                                                                  tmp_path_factory):
+    """``play --clock`` of a synthetic J-turn into a live monitor (``use_sim_time``) while
+    ``record`` records both; ``replay`` of the recording gives the live outputs again.
+
+    Same IMU bytes, stamps and estimator: every live output has a replayed one at its stamp.
+    What can differ is when the headerless ``Float64`` steering and fill apply: the live node
+    takes them in arrival order, stamped with its clock mapped through the newest IMU sample,
+    the replay in the recorder's receive-time order (both on ``/clock``, at 1 kHz). Seen
+    here: LTR and the predicted peak LTR bit for bit equal at all 301 samples, TTR within
+    2e-5 s at the median and 0.1 s at most (a TTR is where the predicted LTR crosses 1, which
+    one steering sample applied a step apart moves). Bounds allow for a loaded host: LTR
+    within 0.01 (1e-3 at the median), the peak within 0.05, TTR 0.02 s at the median.
+    """
+    from test_bag_helpers import synth_bag
+
+    bag = synth_bag(tmp_path_factory, 'severe')
+    with AnyReader([bag]) as reader:
+        imu = [c for c in reader.connections if c.topic == '/imu/data']
+        first = min(ns for _, ns, _ in reader.messages(imu))   # log time = stamp + latency
+    for attempt in range(3):
+        live, replayed = _live_session(bag, tmp_path / f'attempt_{attempt}')
+        # The recorder is a best-effort subscriber too: on a loaded host it may miss the first
+        # samples to discovery (the IMU and the live outputs alike), and then the replay
+        # starts later than the live node did, its filters a transient behind.  Such a
+        # session is recorded again.
+        if min(replayed) == min(live) and min(live) <= first:
+            break
+        print(f'attempt {attempt}: the recording starts {len(set(live) - set(replayed))} '
+              f'samples late')
+    else:
+        pytest.fail('three sessions, each recorded without its first IMU samples')
     assert len(live) > 250                                  # 3 s at 100 Hz: all but a few
     # the IMU is best effort to the recorder too: an IMU message it missed has a live output
     # and none replayed (seen: the last one, once); one missed at the start would leave the
