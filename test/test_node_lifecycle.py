@@ -39,12 +39,22 @@ from tank_slosh_ros.ros.lifecycle import LifecycleMonitorNode
 NODE = '/tank_slosh_monitor'
 
 
-def _call(executor: Any, client: Any, request: Any, timeout: float = 60.0) -> Any:
-    assert client.wait_for_service(timeout_sec=timeout), f'no service {client.srv_name}'
-    future = client.call_async(request)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    assert future.done(), f'{client.srv_name} did not answer'
-    return future.result()
+def _call(executor: Any, client: Any, request: Any, *, timeout: float = 60.0,
+          tries: int = 1) -> Any:
+    """The service's response, or ``None`` if none came within ``timeout`` s per try.
+
+    A reply can be lost when a call leaves before the server's response writer has matched
+    this client (a discovery race of ROS 2 services; nav2's lifecycle manager meets it with
+    timeouts): ``tries`` > 1 sends an idempotent request again.
+    """
+    assert client.wait_for_service(timeout_sec=60.0), f'no service {client.srv_name}'
+    for _ in range(tries):
+        future = client.call_async(request)
+        executor.spin_until_future_complete(future, timeout_sec=timeout)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    return None
 
 
 def test_issue16_lifecycle_over_its_services(tmp_path):
@@ -64,11 +74,15 @@ def test_issue16_lifecycle_over_its_services(tmp_path):
         stamp = [1.0]
 
         def state() -> int:
-            return _call(executor, get, GetState.Request()).current_state.id
+            reply = _call(executor, get, GetState.Request(), timeout=10.0, tries=6)
+            assert reply is not None, 'get_state did not answer in 60 s'
+            return reply.current_state.id
 
-        def transition(tid: int) -> bool:
-            return _call(executor, change, ChangeState.Request(
-                transition=Transition(id=tid))).success
+        def transition(tid: int, goal: int) -> bool:
+            reply = _call(executor, change, ChangeState.Request(
+                transition=Transition(id=tid)), timeout=30.0)
+            # a lost reply: the transition may still have been made (not sent twice)
+            return reply.success if reply is not None else state() == goal
 
         def feed(seconds: float) -> int:
             """IMU at 100 Hz for ``seconds``; the LTR messages that came meanwhile."""
@@ -88,19 +102,20 @@ def test_issue16_lifecycle_over_its_services(tmp_path):
 
         assert state() == State.PRIMARY_STATE_UNCONFIGURED
         assert subscribed(0, 2.0) and feed(0.3) == 0
-        assert transition(Transition.TRANSITION_CONFIGURE)
+        assert transition(Transition.TRANSITION_CONFIGURE, State.PRIMARY_STATE_INACTIVE)
         assert state() == State.PRIMARY_STATE_INACTIVE
         assert subscribed(0, 2.0) and feed(0.3) == 0          # inactive: nothing processed
         for _ in range(2):
-            assert transition(Transition.TRANSITION_ACTIVATE)
+            assert transition(Transition.TRANSITION_ACTIVATE, State.PRIMARY_STATE_ACTIVE)
             assert state() == State.PRIMARY_STATE_ACTIVE
             assert subscribed(1)
             assert feed(1.0) > 20                               # active: LTR per sample
-            assert transition(Transition.TRANSITION_DEACTIVATE)
+            assert transition(Transition.TRANSITION_DEACTIVATE, State.PRIMARY_STATE_INACTIVE)
             assert state() == State.PRIMARY_STATE_INACTIVE
             assert subscribed(0)
             assert feed(0.3) == 0
-        assert transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert transition(Transition.TRANSITION_INACTIVE_SHUTDOWN,
+                          State.PRIMARY_STATE_FINALIZED)
         assert state() == State.PRIMARY_STATE_FINALIZED
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
