@@ -193,3 +193,21 @@ def test_issue16_autostart_with_a_bad_configuration_is_one_line_and_exit_2(tmp_p
     assert run.returncode == 2, run.stderr
     assert 'Traceback' not in run.stderr
     assert 'configure failed' in run.stderr and 'warning.warn_ltr' in run.stderr
+
+
+def test_rclpy_lifecycle_internals_this_relies_on():
+    """``LifecycleMonitorNode.destroy_node`` destroys rclpy's private ``_state_machine``
+    (rclpy 7, Jazzy): it must exist, be the C extension's state machine, and be destroyable."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    context = Context()
+    rclpy.init(context=context, domain_id=free_domain())
+    node = LifecycleMonitorNode(context=context, use_global_arguments=False, warm_up=False,
+                                parameter_overrides=[Parameter(k, value=v) for k, v in
+                                                     file_parameters(CONFIG).items()])
+    try:
+        assert isinstance(node._state_machine, _rclpy.LifecycleStateMachine)
+        assert callable(node._state_machine.destroy_when_not_in_use)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
