@@ -126,7 +126,7 @@ class LifecycleMonitorNode(Monitor, LifecycleNode):
             self._cleanup()
 
     def destroy_node(self) -> None:
-        """Join the rebuild worker, destroy the node, then its lifecycle state machine.
+        """Destroy the node (``Monitor.destroy_node``), then its lifecycle state machine.
 
         rclpy (Jazzy) leaves the state machine (``LifecycleNode._state_machine``, with its
         transition publisher and services) to the garbage collector, which may finalise it at
@@ -134,8 +134,7 @@ class LifecycleMonitorNode(Monitor, LifecycleNode):
         on SIGINT.  It is destroyed here instead, at a known point (the assumption is checked
         by ``test_node_lifecycle.py::test_rclpy_lifecycle_internals_this_relies_on``).
         """
-        self._close_rebuilder()
-        super().destroy_node()
+        super().destroy_node()          # Monitor's: the rebuild worker first
         machine = getattr(self, '_state_machine', None)
         if machine is not None:
             machine.destroy_when_not_in_use()

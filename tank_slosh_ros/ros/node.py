@@ -301,6 +301,11 @@ class Monitor:
     def _destroy_publisher(self, publisher: Any) -> None:
         self.destroy_publisher(publisher)
 
+    def destroy_node(self) -> None:
+        """Join the rebuild worker (after the build it may be in), then destroy the node."""
+        self._close_rebuilder()
+        super().destroy_node()
+
     def _close_rebuilder(self) -> None:
         """Join the rebuild worker (after the build it may be in)."""
         rebuilder = getattr(self, '_rebuilder', None)
@@ -725,7 +730,3 @@ class MonitorNode(Monitor, Node):
             self.destroy_node()
             raise
 
-    def destroy_node(self) -> None:
-        """Join the rebuild worker (after the build it may be in), then destroy the node."""
-        self._close_rebuilder()
-        super().destroy_node()
