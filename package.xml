@@ -23,9 +23,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <!-- Runtime: the physics library and the bag tools. scikit-fem, triangle, rosbags, orjson,
-       threadpoolctl and dask have no rosdep keys in the default rosdistro, and Debian's numba
-       is older than the 0.60 the kernels need; rosdep users install them with pip (README). -->
+  <!-- Runtime: the physics library and the bag tools. scikit-fem, triangle, rosbags, mcap
+       (with the zstandard and lz4 it brings), orjson, threadpoolctl and dask have no rosdep
+       keys in the default rosdistro, and Debian's numba is older than the 0.60 the kernels
+       need; rosdep users install them with pip (README). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

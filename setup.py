@@ -34,6 +34,9 @@ setup(
         'PyYAML>=6.0',
         'numba>=0.60,<0.69',        # minor-fenced: kernels with _nrt=False (test_kernels_nrt)
         'rosbags>=0.11.9,<0.12',    # minor-fenced: bag.mcap, bag.reader use its internals
+        'mcap>=1.1',                # bag.mcap_chunks: chunk indexes of the summary (public)
+        'zstandard>=0.22',          # bag.mcap_chunks: MCAP chunk compressions
+        'lz4>=4.3',
         'ruamel.yaml>=0.18',        # calibrate: the new parameter file, comments kept
         'ruamel.yaml.clib>=0.2.8',  # rosbags' metadata.yaml through the C loader (faster)
         'orjson>=3.12',             # the table's floats (bag.outputs._csv_rows: its layout)
@@ -45,7 +48,6 @@ setup(
         'test': [
             'pytest>=8.0',
             'hypothesis>=6.100',
-            'mcap>=1.1',                # Foxglove's reader checks the result bags
             'shapely>=2.0',             # an independent polygon clipping of the sections
             'ruff>=0.5',
         ],

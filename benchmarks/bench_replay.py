@@ -8,7 +8,8 @@
    and by the process's CPU time, which other users of a shared machine do not inflate; every
    figure the best of three runs).  The breakdown shows
    where the time goes: the same replay with a trivial estimator stand-in (``_Constant``, only
-   here: the bag tooling's own cost), and the estimator's ``update_*`` calls alone on the
+   here: the bag tooling's own cost; also with the MCAP chunk path off, rosbags' public reader
+   message by message, which the chunk path must beat by more than 2x to be worth keeping), and the estimator's ``update_*`` calls alone on the
    decoded inputs.  Then the same drive with a 100 Hz IMU (half the IMU messages for the same
    10 Hz prediction).
 2. A batch of bags through ``fleet.run_jobs`` with ``--jobs 2`` (this process and one worker)
@@ -100,6 +101,18 @@ def _best_cpu(fn, repeat=3):
     return best
 
 
+def _message_path(fn) -> float:
+    """Best wall time of ``fn`` with MCAP chunks read message by message through rosbags."""
+    from tank_slosh_ros.bag import mcap_chunks
+
+    chunks = mcap_chunks.indexed_mcap
+    mcap_chunks.indexed_mcap = lambda reader: None
+    try:
+        return _best(fn)[0]
+    finally:
+        mcap_chunks.indexed_mcap = chunks
+
+
 def _read_all(path: Path) -> int:
     from rosbags.highlevel import AnyReader
 
@@ -188,6 +201,8 @@ def main() -> list[Row]:
         c_replay = _best_cpu(lambda: replay_bag(drive, config, work / 'out', options))
         t_tool, _ = _best(lambda: replay_bag(drive, config, work / 'out', options,
                                              estimator=_Constant(n_fills)))
+        t_tool_messages = _message_path(lambda: replay_bag(drive, config, work / 'out', options,
+                                                           estimator=_Constant(n_fills)))
         t_est = min(_estimator_only(config, drive) for _ in range(2))
         read_rate, replay_rate, tool_rate = n_imu / t_read, n_imu / t_replay, n_imu / t_tool
         print(f'drive: {n_imu} IMU messages, {size / 1e6:.1f} MB MCAP')
@@ -197,6 +212,8 @@ def main() -> list[Row]:
         print(f'{"replay end to end (Estimator)":44s} {t_replay:8.3f} {replay_rate:10.0f}')
         print(f'{"replay with a constant stand-in (tooling)":44s} {t_tool:8.3f} '
               f'{tool_rate:10.0f}')
+        print(f'{"the same, read message by message (rosbags)":44s} {t_tool_messages:8.3f} '
+              f'{n_imu / t_tool_messages:10.0f}')
         print(f'{"estimator updates alone (decoded inputs)":44s} {t_est:8.3f} '
               f'{n_imu / t_est:10.0f}')
         print(f'{"replay end to end, CPU time of the process":44s} {c_replay:8.3f} '
@@ -231,6 +248,8 @@ def main() -> list[Row]:
             f'{n_slow / t_slow:.0f} ({n_slow / c_slow:.0f})', '>= 20000'),
         Row('replay', 'bag tooling alone (constant estimator), IMU msg/s', f'{tool_rate:.0f}',
             f'read+decode {read_rate:.0f} ({tool_rate / read_rate:.2f}x)'),
+        Row('replay', 'tooling: MCAP chunks vs message by message (rosbags)',
+            f'{t_tool_messages / t_tool:.2f}x', 'the chunk path is kept while > 2x'),
         Row('replay', 'estimator updates alone, IMU msg/s', f'{n_imu / t_est:.0f}',
             'replay >= 20000 needs this well above 20000'),
         *(Row('replay', f'--jobs 2 vs --jobs 1, {BATCH_SIZE} bags of {duration:g} s',

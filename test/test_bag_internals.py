@@ -1,13 +1,13 @@
 """The rosbags internals the bag tools rely on, each named, for rosbags 0.11 (fenced <0.12).
 
 ``bag/reader.py`` overrides ``AnyReader._open`` (the hook ``AnyReader.open`` calls) to share one
-type store per set of definitions; ``bag/mcap_chunks.py`` reads an indexed MCAP file a chunk at
-a time through rosbags' ``McapReader`` (its chunk index and file object); ``bag/mcap.py``'s
-``ResultWriter`` packs records into rosbags' ``McapWriter`` state.  rosbags' public API offers
-none of these (its reader yields one message at a time, a Python loop per message; the chunk
-path is what lets a replay keep up with reading the bag, ``benchmarks/bench_replay.py``).  A
-failure here names the assumption that broke after an upgrade.  The writer's bytes are checked
-against rosbags' own in ``test_bag_cdr.py``.
+type store per set of definitions; ``bag/mcap.py``'s ``ResultWriter`` packs records into
+rosbags' ``McapWriter`` state.  rosbags' public API offers neither (its writer takes one
+message at a time, a lookup and five writes per message; the block path is what lets a replay
+keep up with reading the bag, ``benchmarks/bench_replay.py``).  A failure here names the
+assumption that broke after an upgrade.  The writer's bytes are checked against rosbags' own in
+``test_bag_cdr.py``.  (``bag/mcap_chunks.py`` reads MCAP chunks through the public API of
+Foxglove's ``mcap`` library; no rosbags internal.)
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.rosbag2.storage_mcap import DECOMPRESSORS, McapReader, McapWriter, PendingChunk
+from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
 from rosbags.typesys import Stores, get_typestore
 
 from tank_slosh_ros.bag.mcap import ResultWriter
@@ -53,28 +52,6 @@ def test_any_reader_open_calls_the_open_hook(bag):
         assert calls == [first, second], 'AnyReader.open no longer calls _open'
         assert first.typestore is second.typestore
         assert [c.topic for c in first.connections] == ['/x']
-
-
-def test_mcap_reader_chunk_index_and_file(bag):
-    """``reader.readers[0].storage`` is the rosbag2 reader's storage, a ``McapReader`` (or one
-    holding ``storages``) with ``bio`` (the open file), ``connections`` and ``chunks``: chunk
-    index entries with the fields ``mcap_chunks`` reads; ``DECOMPRESSORS`` maps the compression
-    names to ``(data, size) -> bytes``."""
-    with AnyReader([bag], default_typestore=STORE) as reader:
-        top = reader.readers[0].storage
-        storage = top if isinstance(top, McapReader) else top.storages[0]
-        assert isinstance(storage, McapReader)
-        assert hasattr(storage.bio, 'seek') and hasattr(storage.bio, 'read')
-        assert [c.topic for c in storage.connections] == ['/x']
-        assert storage.chunks
-        fields = {'chunk_start_offset', 'chunk_length', 'message_index_length', 'compression',
-                  'compressed_size', 'uncompressed_size', 'channel_count',
-                  'message_index_offsets'}
-        info = storage.chunks[0]
-        assert fields <= {f for f in dir(info) if not f.startswith('_')}, \
-            sorted(fields - set(dir(info)))
-        assert isinstance(info.message_index_offsets, dict)
-    assert DECOMPRESSORS[''](b'abc', 3) == b'abc'
 
 
 def test_mcap_writer_state_that_result_writer_packs_into(tmp_path):

@@ -17,6 +17,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapFileWriter
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from test_bag_helpers import CONFIG, synth_bag
 
 from tank_slosh_ros.bag import mcap_chunks, topics
@@ -126,6 +127,50 @@ def test_a_bag_of_another_mcap_writer_replays_the_same(drive, both_paths, tmp_pa
     assert (folder / 'table.csv').read_bytes() == (fast / 'table.csv').read_bytes()
     copied = [r for r in _records(_result_file(folder)) if r[0] == '/imu/data']
     assert copied and all(r[3] == 7 for r in copied)     # its records taken as they are
+
+
+def _rewrite(src, dst, storage, compression=None):
+    """``src``'s messages in a rosbag2 folder written by rosbags' own ``Writer``."""
+    writer = Writer(dst, version=9, storage_plugin=storage)
+    if compression is not None:
+        writer.set_compression(compression, CompressionFormat.ZSTD)
+    with AnyReader([src]) as reader, writer:
+        ids = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                           rihs01=c.digest) for c in reader.connections}
+        for conn, ns, raw in reader.messages():
+            writer.write(ids[conn.id], ns, raw)
+
+
+def _chunked(bag):
+    with AnyReader([bag]) as reader:
+        indexed = mcap_chunks.indexed_mcap(reader)
+        if indexed is None:
+            return None
+        topics_by_id = {cid: c.topic for cid, c in indexed.connections.items()}
+        return sum(len(chunk) for chunk in indexed.chunks()), sorted(topics_by_id.values())
+
+
+def test_the_chunk_path_is_taken_exactly_where_it_applies(drive, tmp_path):
+    """An MCAP file with a summary, in a folder or bare and with any chunk compression, is
+    read a chunk at a time (every message, each channel matched to its connection); sqlite3,
+    messages compressed one by one and a compressed file go message by message (``None``)."""
+    with AnyReader([drive]) as reader:
+        total = sum(c.msgcount for c in reader.connections)
+        names = sorted(c.topic for c in reader.connections)
+    assert _chunked(drive) == (total, names)                     # synth's folder
+    for compression in (CompressionType.ZSTD, CompressionType.LZ4):
+        bare = tmp_path / f'{compression.name}.mcap'
+        _copy_with_mcap_library(drive, bare, compression)
+        assert _chunked(bare) == (total, names), compression
+    _rewrite(drive, tmp_path / 'rosbags', StoragePlugin.MCAP)
+    assert _chunked(tmp_path / 'rosbags') == (total, names)
+    _rewrite(drive, tmp_path / 'db3', StoragePlugin.SQLITE3)
+    assert _chunked(tmp_path / 'db3') is None
+    _rewrite(drive, tmp_path / 'storage', StoragePlugin.MCAP, CompressionMode.STORAGE)
+    assert _chunked(tmp_path / 'storage') == (total, names)      # zstd chunks
+    for mode in (CompressionMode.MESSAGE, CompressionMode.FILE):
+        _rewrite(drive, tmp_path / mode.name, StoragePlugin.MCAP, mode)
+        assert _chunked(tmp_path / mode.name) is None, mode
 
 
 def test_a_chunk_failing_its_crc_is_a_clear_error(drive, tmp_path, capsys):

@@ -13,12 +13,13 @@ records) holds records back to back; a "Message" (``0x05``) is op ``uint8``, rec
 ``uint64``, channel id ``uint16``, sequence ``uint32``, log time and publish time ``uint64``,
 then the data; each chunk is followed by one "Message Index" (``0x07``: channel id, then
 ``(log time, offset in the uncompressed chunk)`` pairs) per channel it holds, and the
-summary's "Chunk Index" (``0x08``) records point at both.  Their byte offsets are read by
-``rosbags`` (``McapReader.chunks``).
+summary's "Chunk Index" (``0x08``) records point at both.  The summary is read with
+Foxglove's ``mcap`` library (``SeekingReader.get_summary``, its public API), the chunks'
+compression undone with ``zstandard`` and ``lz4``; no private part of ``rosbags`` is used.
 
-Applies to a ROS 2 bag of one MCAP file with a summary and message indexes, not compressed
-per message (``indexed_mcap`` says ``None`` otherwise, and the bag is read message by
-message).
+Applies to a ROS 2 bag of one MCAP file with a summary, not compressed per message or as a
+whole file (``indexed_mcap`` says ``None`` otherwise, and the bag is read message by message
+through ``rosbags``).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import struct
 from binascii import crc32
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,6 +36,7 @@ import numpy as np
 from tank_slosh_ros.bag.typestore import BagError
 
 if TYPE_CHECKING:
+    from mcap.records import ChunkIndex
     from rosbags.interfaces import Connection
 
 __all__ = ['Chunk', 'IndexedMcap', 'indexed_mcap', 'message_records']
@@ -167,70 +170,85 @@ def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
 
 
 class IndexedMcap:
-    """The chunks of one opened MCAP file (``rosbags``' ``McapReader``), checked as read.
+    """The chunks of one MCAP file, located by its summary's chunk indexes, checked as read.
 
     Args:
-        storage: The open ``rosbags.rosbag2.storage_mcap.McapReader``.
-        connections: The bag's connection of each channel id (what ``rosbags`` yields).
+        path: The MCAP file.
+        chunk_indexes: Its summary's "Chunk Index" records (``mcap.records.ChunkIndex``), in
+            file order.
+        connections: The bag's connection (what ``rosbags`` yields) of each channel id.
     """
 
-    def __init__(self, storage: Any, connections: Mapping[int, Connection]) -> None:
-        self._storage = storage
+    def __init__(self, path: Path, chunk_indexes: Sequence[ChunkIndex],
+                 connections: Mapping[int, Connection]) -> None:
+        self.path = path
+        self._chunk_indexes = sorted(chunk_indexes, key=lambda c: c.chunk_start_offset)
         self.connections = dict(connections)
 
     def chunks(self) -> Iterator[Chunk]:
-        """Every chunk with messages, in file order.
+        """Every chunk that holds records, in file order.
 
         Raises:
             BagError: A chunk or its message index is corrupt or truncated.
         """
-        bio = self._storage.bio
-        for info in self._storage.chunks:
-            if not info.channel_count:
-                continue
-            yield self._read(bio, info)
+        with self.path.open('rb') as bio:
+            for info in self._chunk_indexes:
+                if info.uncompressed_size:
+                    yield _read(bio, info)
 
-    def _read(self, bio: Any, info: Any) -> Chunk:
-        where = f'chunk at byte {info.chunk_start_offset}'
-        bio.seek(info.chunk_start_offset)
-        record = bio.read(info.chunk_length)
-        bio.seek(info.chunk_start_offset + info.chunk_length)
-        indexes = bio.read(info.message_index_length)
-        if len(record) != info.chunk_length or len(indexes) != info.message_index_length:
-            raise BagError(f'cannot read: {where} is truncated')
-        kind = len(info.compression)
-        start = _HEAD + _CHUNK_FIXED + 4 + kind + 8
-        crc = _U32.unpack_from(record, _HEAD + 24)[0]
-        compressed = record[start:start + info.compressed_size]
-        if len(compressed) != info.compressed_size:
-            raise BagError(f'cannot read: {where} is truncated')
-        body = _decompress(compressed, info.compression, info.uncompressed_size, where)
-        if crc and crc32(body) != crc:
-            raise BagError(f'cannot read: {where} fails its CRC check')
-        offsets = []
-        for cid, at in info.message_index_offsets.items():
-            pos = at - info.chunk_start_offset - info.chunk_length
-            if pos < 0 or pos + _INDEX_HEAD.size > len(indexes):
-                raise BagError(f'cannot read: message index of {where} is out of place')
-            op, length, channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos)
-            if op != _INDEX_OP or channel != cid or n_bytes % 16 or length != 6 + n_bytes \
-                    or pos + _INDEX_HEAD.size + n_bytes > len(indexes):
-                raise BagError(f'cannot read: message index of {where} is corrupt')
-            entries = np.frombuffer(indexes, dtype=_ENTRY, count=n_bytes // 16,
-                                    offset=pos + _INDEX_HEAD.size)
-            offsets.append(entries['offset'])
-        offset = np.sort(np.concatenate(offsets)).astype(np.int64) if offsets \
-            else np.zeros(0, dtype=np.int64)
-        return _checked(body, offset, info.chunk_start_offset, where)
+
+def _read(bio: Any, info: ChunkIndex) -> Chunk:
+    """The message records of the chunk ``info`` points at in the open file ``bio``."""
+    where = f'chunk at byte {info.chunk_start_offset}'
+    bio.seek(info.chunk_start_offset)
+    record = bio.read(info.chunk_length)
+    bio.seek(info.chunk_start_offset + info.chunk_length)
+    indexes = bio.read(info.message_index_length)
+    if len(record) != info.chunk_length or len(indexes) != info.message_index_length:
+        raise BagError(f'cannot read: {where} is truncated')
+    kind = len(info.compression)
+    start = _HEAD + _CHUNK_FIXED + 4 + kind + 8
+    crc = _U32.unpack_from(record, _HEAD + 24)[0]
+    compressed = record[start:start + info.compressed_size]
+    if len(compressed) != info.compressed_size:
+        raise BagError(f'cannot read: {where} is truncated')
+    body = _decompress(compressed, info.compression, info.uncompressed_size, where)
+    if crc and crc32(body) != crc:
+        raise BagError(f'cannot read: {where} fails its CRC check')
+    offsets = []
+    for cid, at in info.message_index_offsets.items():
+        pos = at - info.chunk_start_offset - info.chunk_length
+        if pos < 0 or pos + _INDEX_HEAD.size > len(indexes):
+            raise BagError(f'cannot read: message index of {where} is out of place')
+        op, length, channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos)
+        if op != _INDEX_OP or channel != cid or n_bytes % 16 or length != 6 + n_bytes \
+                or pos + _INDEX_HEAD.size + n_bytes > len(indexes):
+            raise BagError(f'cannot read: message index of {where} is corrupt')
+        entries = np.frombuffer(indexes, dtype=_ENTRY, count=n_bytes // 16,
+                                offset=pos + _INDEX_HEAD.size)
+        offsets.append(entries['offset'])
+    offset = np.sort(np.concatenate(offsets)).astype(np.int64) if offsets \
+        else np.zeros(0, dtype=np.int64)
+    return _checked(body, offset, info.chunk_start_offset, where)
 
 
 def _decompress(data: bytes, compression: str, size: int, where: str) -> bytes:
-    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
-
-    if compression not in DECOMPRESSORS:
-        raise BagError(f'cannot read: {where} has unknown compression {compression!r}')
+    """A chunk's records, uncompressed (MCAP's compressions: ``''``, ``'zstd'``, ``'lz4'``)."""
     try:
-        body = DECOMPRESSORS[compression](data, size)
+        if compression == '':
+            body = data
+        elif compression == 'zstd':
+            import zstandard
+
+            body = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        elif compression == 'lz4':
+            import lz4.frame
+
+            body = lz4.frame.decompress(data)
+        else:
+            raise BagError(f'cannot read: {where} has unknown compression {compression!r}')
+    except BagError:
+        raise
     except Exception as exc:      # lz4 and zstd raise their own types
         raise BagError(f'cannot read: {where} does not decompress ({exc})') from None
     if len(body) != size:
@@ -303,32 +321,60 @@ def _messages_between(body: bytes, offset: np.ndarray, ends: np.ndarray, where: 
 def indexed_mcap(reader: Any) -> IndexedMcap | None:
     """The chunks of a ``rosbags.highlevel.AnyReader``'s bag if it is one indexed MCAP file.
 
-    ``None`` for anything else (ROS 1, sqlite3, several files, no summary or no message
-    indexes, messages compressed one by one): those are read message by message.
+    Only public parts are used: the reader's ``paths``, ``readers`` and ``connections``, the
+    bag's ``metadata.yaml`` (rosbag2's documented format) and the file's summary.  ``None``
+    for anything else (ROS 1, sqlite3, several files, no summary, messages or the file
+    compressed): those are read message by message.
     """
-    from rosbags.rosbag2.storage_mcap import McapReader
+    if not reader.is2 or len(reader.paths) != 1:
+        return None
+    path = _mcap_file(Path(reader.paths[0]))
+    if path is None:
+        return None
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
 
-    if not reader.is2 or len(reader.readers) != 1:
+    try:
+        with path.open('rb') as stream:
+            summary = make_reader(stream).get_summary()
+    except (McapError, OSError, ValueError, EOFError):
+        return None                    # rosbags, which opened it, reports what is wrong
+    if summary is None or not summary.chunk_indexes:
         return None
-    top = reader.readers[0].storage
-    if isinstance(top, McapReader):
-        storage, wanted = top, list(top.connections)
-    else:
-        storages = getattr(top, 'storages', [])
-        if len(storages) != 1 or not isinstance(storages[0], McapReader) \
-                or top.metadata.compression_mode == 'message':
-            return None
-        storage, wanted = storages[0], list(top.connections)
-    if not storage.chunks or any(c.channel_count and not c.message_index_offsets
-                                 for c in storage.chunks):
-        return None
-    # The bag's connection of each channel, matched as rosbags' rosbag2 Reader.messages does.
+    # The bag's connection of each channel: the one of its topic and type.
+    by_type: dict[tuple[str, str], list[Connection]] = {}
+    for conn in reader.connections:
+        by_type.setdefault((conn.topic, conn.msgtype), []).append(conn)
     by_channel: dict[int, Connection] = {}
-    for own in storage.connections:
-        for conn in wanted:
-            if conn.topic == own.topic and conn.msgtype == own.msgtype \
-                    and conn.ext == own.ext \
-                    and (not own.digest or not conn.digest or conn.digest == own.digest):
-                by_channel[own.id] = conn
-                break
-    return IndexedMcap(storage, by_channel)
+    for cid, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        conns = by_type.get((channel.topic, schema.name if schema else ''), [])
+        if len(conns) > 1:
+            return None                # one topic of one type twice: rosbags tells them apart
+        if conns:
+            by_channel[cid] = conns[0]
+    return IndexedMcap(path, summary.chunk_indexes, by_channel)
+
+
+def _mcap_file(path: Path) -> Path | None:
+    """The one uncompressed MCAP file of the bag at ``path`` (a file or a rosbag2 folder)."""
+    if path.is_file():
+        return path if path.suffix == '.mcap' else None
+    meta_path = path / 'metadata.yaml'
+    if not meta_path.is_file():
+        return None
+    import yaml
+
+    try:
+        meta = yaml.load(meta_path.read_text(), Loader=getattr(yaml, 'CSafeLoader',
+                                                             yaml.SafeLoader))
+        info = meta['rosbag2_bagfile_information']
+        files = info['relative_file_paths']
+        storage = info.get('storage_identifier')
+        compression = str(info.get('compression_mode') or '').upper()
+    except (yaml.YAMLError, OSError, KeyError, TypeError):
+        return None
+    if storage != 'mcap' or compression not in ('', 'NONE') or len(files) != 1:
+        return None
+    file = path / str(files[0])
+    return file if file.suffix == '.mcap' and file.is_file() else None
