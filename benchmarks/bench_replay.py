@@ -8,10 +8,10 @@
    and by the process's CPU time, which other users of a shared machine do not inflate; every
    figure the best of three runs).  The breakdown shows
    where the time goes: the same replay with a trivial estimator stand-in (``_Constant``, only
-   here: the bag tooling's own cost; also with the MCAP chunk path off, rosbags' public reader
-   message by message, which the chunk path must beat by more than 2x to be worth keeping), and the estimator's ``update_*`` calls alone on the
-   decoded inputs.  Then the same drive with a 100 Hz IMU (half the IMU messages for the same
-   10 Hz prediction).
+   here: the bag tooling's own cost; also with the MCAP chunk path off, rosbags' public
+   reader message by message, which the chunk path must beat by more than 2x to be worth
+   keeping), and the estimator's ``update_*`` calls alone on the decoded inputs.  Then the
+   same drive with a 100 Hz IMU (half the IMU messages for the same 10 Hz prediction).
 2. A batch of bags through ``fleet.run_jobs`` with ``--jobs 2`` (this process and one worker)
    against 1, both from this already warm process, for drives of two lengths
    (``BATCH_DURATIONS``).  Target: >= 1.6x.  The machine is shared,

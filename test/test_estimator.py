@@ -380,6 +380,46 @@ def test_determinism(semitrailer):
     assert repr(a.health()) == repr(b.health())
 
 
+def test_present_hook_gives_the_outputs_wrench_and_ltr_before_the_prediction(semitrailer):
+    """``update_imu(present=...)``: called once per accepted sample with exactly the output's
+    wrench and LTR, before the sample's prediction runs (the prediction count seen from inside
+    the hook is the one before the call); never for a rejected sample; the outputs are those
+    without the hook."""
+    plain, hooked = Estimator(semitrailer), Estimator(semitrailer)
+    seen, counts = [], []
+
+    def present(wrench, ltr):
+        seen.append((tuple(wrench), ltr, _predictions(hooked)))
+
+    update = hooked.update_imu
+
+    imu_outs = []
+
+    def with_hook(sample):
+        counts.append(_predictions(hooked))
+        imu_outs.append(update(sample, present=present))
+        counts.append(_predictions(hooked))
+        return imu_outs[-1]
+
+    hooked.update_imu = with_hook
+    outs = run_mixed(hooked)
+    assert [repr(o) for o in outs] == [repr(o) for o in run_mixed(plain)]
+    accepted = [o for o in imu_outs if o is not None]
+    assert len(seen) == len(accepted) < len(imu_outs)             # rejected ones: no call
+    assert [(w, ltr) for w, ltr, _ in seen] == [(o.force + o.moment, o.ltr) for o in accepted]
+    before, after = counts[0::2], counts[1::2]
+    predicting = [k for k in range(len(before)) if after[k] > before[k]]
+    assert len(predicting) > 5
+    hook_counts = iter(n for _, _, n in seen)
+    for k in range(len(before)):
+        if imu_outs[k] is not None:
+            assert next(hook_counts) == before[k], k
+
+
+def _predictions(est):
+    return est.health()['model']['predictions']
+
+
 def test_imu_only_degradation_and_recovery(semitrailer):
     est = Estimator(semitrailer)
     out = est.update_imu(sample(0.01, (0.0, 0.0, G0)))

@@ -210,7 +210,7 @@ def test_joint_state_without_the_joint():
 def test_estimator_exception_is_caught_and_reported(harness, monkeypatch):
     harness.stream(1.0, 1.1, 100.0)
 
-    def broken(sample):
+    def broken(sample, **options):
         raise ZeroDivisionError('simulated bug')
 
     monkeypatch.setattr(harness.node._estimator, 'update_imu', broken)

@@ -133,7 +133,8 @@ def test_output_bytes_are_rclpys_serialisation():
     state = Vector3Stamped(header=msg.header, vector=Vector3(x=out.ltr, y=out.ttr,
                                                             z=out.predicted_peak_ltr))
     encode = conv.OutputBytes()
-    for ours, kind, theirs in ((encode.wrench(out, 7_000_000_001), WrenchStamped, msg),
+    wrench = encode.wrench((*out.force, *out.moment), 7_000_000_001)
+    for ours, kind, theirs in ((wrench, WrenchStamped, msg),
                                (encode.state(out, 7_000_000_001), Vector3Stamped, state)):
         assert deserialize_message(ours, kind) == theirs
         # Byte for byte but for the alignment padding between frame_id and the first double

@@ -35,7 +35,8 @@ backlog of IMU samples after a stall (a prediction, a marker array) drains witho
 sample, and a timer waits for at most 10 samples' processing (~3 ms)."""
 EXECUTORS = ('single', 'lean')
 """``--executor`` choices.  rclpy's ``EventsExecutor`` (``rclpy.experimental``, Jazzy) is not
-one: here it ran the node but did not end on SIGTERM (100 % CPU until killed)."""
+one: here it spins at 100 % of a core even for a bare node with nothing to do, and does not
+end on SIGTERM."""
 DEFAULT_EXECUTOR = 'single'
 _ROS_STANDARD = frozenset({'use_sim_time', 'start_type_description_service'})
 

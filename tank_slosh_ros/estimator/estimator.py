@@ -38,7 +38,7 @@ looped; everything restarts).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -308,8 +308,21 @@ class Estimator:
             return 'ahead' if dt > 0.0 else 'backwards'
         return 'backwards' if dt < 0.0 else 'next'
 
-    def update_imu(self, sample: ImuSample) -> EstimatorOutput | None:
-        """Take one IMU sample; the new estimate, or ``None`` if the sample was rejected."""
+    def update_imu(self, sample: ImuSample, *,
+                   present: Callable[[Sequence[float], float], None] | None = None
+                   ) -> EstimatorOutput | None:
+        """Take one IMU sample; the new estimate, or ``None`` if the sample was rejected.
+
+        Args:
+            sample: The IMU measurement.
+            present: Called as ``present(wrench, ltr)`` once the present estimate is known,
+                before the yaw observer, the forward prediction and the warning run:
+                ``wrench`` the liquid's ``(X, Y, Z, K, M, N)`` (N, N·m, base_link axes, as
+                ``EstimatorOutput.force`` and ``moment``), ``ltr`` as
+                ``EstimatorOutput.ltr``.  The node publishes the wrench and LTR from it, so
+                that a prediction (~0.3 ms, at 10 Hz) does not delay them.  Not called for a
+                rejected sample; what it raises propagates.
+        """
         self._received += 1
         stamp = sample.stamp
         if not (type(stamp) is float and 0.0 < stamp < math.inf) and (
@@ -424,6 +437,8 @@ class Estimator:
             return None
         ng = self._n_groups
         ltr = vals[6]
+        if present is not None:
+            present(vals[0:6], ltr)
         roll = aux[_kernels.AUX_ROLL]
         cg = vals[7 + ng:]
         st = self._st

@@ -26,6 +26,7 @@ Scalar inputs that are not finite raise ``InputError``; the node counts and repo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -163,18 +164,20 @@ class OutputBytes:
         self._wrench = StampedDoublesEncoder(BASE_FRAME, 6)
         self._state = StampedDoublesEncoder(BASE_FRAME, 3)
 
-    def wrench(self, output: EstimatorOutput, stamp_ns: int) -> bytes:
-        """The ``WrenchStamped`` of ``output`` stamped ``stamp_ns``.
+    def wrench(self, wrench: Sequence[float], stamp_ns: int) -> bytes:
+        """The ``WrenchStamped`` of ``wrench`` stamped ``stamp_ns``.
 
         Args:
-            output: Force (N) and moment about the ``base_link`` origin (N·m), base_link axes.
+            wrench: ``(X, Y, Z, K, M, N)``: the force (N) and the moment about the
+                ``base_link`` origin (N·m), base_link axes (``EstimatorOutput.force`` and
+                ``moment``).
             stamp_ns: Header stamp, ns (the IMU message's).
 
         Returns:
             The CDR bytes with their encapsulation header.
 
         """
-        return self._wrench.encode(stamp_ns, (*output.force, *output.moment))
+        return self._wrench.encode(stamp_ns, wrench)
 
     def state(self, output: EstimatorOutput, stamp_ns: int) -> bytes:
         """The ``Vector3Stamped`` ``rollover/state`` of ``output`` stamped ``stamp_ns``.

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -376,7 +376,7 @@ class Monitor:
 
         return guarded
 
-    def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
+    def _call(self, fn: Callable[..., Any], *args: Any, **options: Any) -> Any:
         """Call the estimator; any exception is a model failure (it never raises on bad input).
 
         Raises:
@@ -384,7 +384,7 @@ class Monitor:
 
         """
         try:
-            return fn(*args)
+            return fn(*args, **options)
         except Exception as exc:
             raise EstimatorFailureError(f'estimator {fn.__name__} raised '
                                         f'{type(exc).__name__}: {exc}') from exc
@@ -398,6 +398,9 @@ class Monitor:
 
     def _on_imu(self, raw: bytes) -> None:
         """One serialized ``Imu``: estimate, publish the wrench, LTR and TTR as bytes.
+
+        The wrench and LTR go out from the estimator's ``present`` hook, before its 10 Hz
+        forward prediction runs; TTR, ``rollover/state`` and a changed status after it.
 
         Raises:
             InputError: If the bytes are not an ``Imu`` message.
@@ -416,14 +419,24 @@ class Monitor:
         sample, stamp_ns = decoded
         now = self._now()
         self._stamps['imu'].tick(sample.stamp, now)
-        out = self._call(self._estimator.update_imu, sample)
+        failed: list[BaseException] = []
+
+        def present(wrench: Sequence[float], ltr: float) -> None:
+            # the wrench and LTR as soon as they are known, before the prediction
+            try:
+                self._pub_wrench.publish(self._output_bytes.wrench(wrench, stamp_ns))
+                self._pub_ltr.publish(conv.float64_bytes(ltr))
+            except Exception as exc:     # rclpy's own, not the estimator's: raised below
+                failed.append(exc)
+
+        out = self._call(self._estimator.update_imu, sample, present=present)
+        if failed:
+            raise failed[0]
         if out is None:
             counters.rejected += 1
             counters.window_rejected += 1
             return
         self._last_accepted = (sample.stamp, now)
-        self._pub_wrench.publish(self._output_bytes.wrench(out, stamp_ns))
-        self._pub_ltr.publish(conv.float64_bytes(out.ltr))
         self._pub_ttr.publish(conv.float64_bytes(out.ttr))
         self._pub_state.publish(self._output_bytes.state(out, stamp_ns))
         self._last_output = out
