@@ -87,7 +87,9 @@ def test_cli_writes_a_valid_file_with_the_inputs_keys_and_comments(tmp_path, cap
     assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out', str(out),
                  '--report', str(report)]) == 0
     printed = capsys.readouterr().out
-    assert 'not identified by this version, kept as configured: axle cornering' in printed
+    assert 'not identified by this version, kept as configured: suspension roll' in printed
+    assert 'kept as configured: cornering stiffness not identifiable: no drive above 0.1 g at ' \
+           'more than 10 m/s' in printed                         # starts and stops only
     new = load_config(out)
     assert np.allclose(new.params['imu.rotation'], TRUTH, atol=math.radians(0.5))
     old = load_config(CONFIG)
@@ -176,6 +178,10 @@ def test_steering_ratio_recovered_within_5_percent(steady_turns, tmp_path, capsy
                  str(out), '--report', str(tmp_path / 'r')]) == 0
     printed = capsys.readouterr().out
     assert 'kept as configured: IMU mounting not identifiable' in printed
+    # the ramps into the turns excite the drive axles, not the steered and trailer axles
+    for axles in ('steered', 'trailer'):
+        assert f'kept as configured: cornering stiffness of the {axles} axles not ' \
+               'identifiable' in printed, printed
     ratio = load_config(out).params['steering.ratio']
     assert ratio == pytest.approx(1.15, rel=0.05), printed   # 1.174 seen
     assert load_config(out).params['imu.rotation'] == [0.0, 0.0, 0.0]

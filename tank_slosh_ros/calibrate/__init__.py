@@ -1,15 +1,18 @@
 """``tank-slosh calibrate``: a truck's own parameters from its recorded drives (no ROS).
 
 This version identifies the IMU mounting (``imu.rotation``, ``calibrate.mounting``: roll and
-pitch from gravity at standstill, yaw from the direction of straight-line acceleration) and the
+pitch from gravity at standstill, yaw from the direction of straight-line acceleration), the
 effective steering ratio (``steering.ratio``, ``calibrate.steering``: steady turns, with the
-understeer gradient where they are at two speeds), each with a 95 % interval.  The axle
-cornering stiffnesses, the roll stiffness and damping and the C.G. height are not identified
-yet: they keep their configured values, and the report says so.
+understeer gradient where they are at two speeds) and the axle cornering stiffnesses
+(``axles.cornering_stiffness``, ``calibrate.cornering``: the yaw plane fitted to the gyro over
+transients, a factor per axle set), each with a 95 % interval.  The roll stiffness and damping
+and the C.G. height are not identified yet: they keep their configured values, and the report
+says so.
 
 - :mod:`.drives` reads a bag's IMU and odometry with the readers of ``replay``;
 - :mod:`.mounting` estimates the mounting;
 - :mod:`.steering` the steering ratio and the understeer gradient;
+- :mod:`.cornering` the cornering stiffnesses;
 - :mod:`.lever` checks the sign of the IMU's lever arm (``imu.position`` x, not changed);
 - :mod:`.paramfile` writes the new parameter file, the input's keys and comments kept;
 - :mod:`.report` writes the Markdown report and its plot.
@@ -31,7 +34,6 @@ from tank_slosh_ros.calibrate.steering import (
 )
 
 NOT_IDENTIFIED = (
-    ('axles.cornering_stiffness', 'axle cornering stiffnesses'),
     ('axles.suspension_stiffness', 'suspension roll stiffness and roll damping'),
     ('vehicle.sprung_cg_height', 'C.G. height'),
 )

@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+from tank_slosh_ros.calibrate.cornering import CorneringEstimate, yaw_rate_response
 from tank_slosh_ros.calibrate.mounting import (
     DriveSignals,
     Estimate,
@@ -14,6 +15,7 @@ from tank_slosh_ros.calibrate.mounting import (
     speed_at,
 )
 from tank_slosh_ros.calibrate.steering import SteeringEstimate
+from tank_slosh_ros.physics.yaw_plane import YawPlane
 
 __all__ = ['write_report']
 
@@ -25,13 +27,17 @@ def _deg(x: float) -> str:
 def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  configured: Sequence[float], mounting: MountingEstimate | None,
                  steering: SteeringEstimate | None, configured_ratio: float,
+                 cornering: CorneringEstimate | None, yaw: YawPlane, rate_index: int,
                  lever: Estimate | None, configured_lever: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
-    """``folder/report.md`` and ``folder/mounting.png``; returns the report's path.
+    """``folder/report.md``, ``folder/mounting.png`` and ``folder/yaw.png``; the report's path.
 
-    The plot: for the drive with the most samples, the specific force in ``base_link`` by the
-    configured and by the calibrated mounting against what the odometry says it must be
-    (``f_x = du/dt``, ``f_y = 0``, ``f_z = g`` on a straight level road): SI units.
+    ``mounting.png``: for the drive with the most samples, the specific force in ``base_link``
+    by the configured and by the calibrated mounting against what the odometry says it must be
+    (``f_x = du/dt``, ``f_y = 0``, ``f_z = g`` on a straight level road).  ``yaw.png`` (with
+    cornering stiffnesses identified): the measured yaw rate of the window with the largest,
+    against the yaw plane (``yaw``, IMU unit's rate ``rate_index``) with the configured and
+    with the calibrated stiffnesses.  SI units.
     """
     import matplotlib
 
@@ -74,6 +80,21 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                   '', f'Effective wheelbase of the configured model: '
                   f'{steering.model_wheelbase:.3f} m. Steady turns at '
                   + ', '.join(f'{u:.1f}' for u in steering.speeds) + ' m/s.']
+    if cornering is not None and cornering.scales:
+        before, after = cornering.rms
+        lines += ['', '## Cornering stiffness (`axles.cornering_stiffness`, a factor per axle '
+                  'set)', '', '| axle set | groups | factor | 95 % interval | windows | drives |',
+                  '| --- | --- | --- | --- | --- | --- |']
+        for name, est in cornering.scales.items():
+            lines.append(f'| {name} | {", ".join(str(i) for i in cornering.groups[name])} | '
+                         f'{est.value:.4f} | [{est.low:.4f}, {est.high:.4f}] | {est.windows} | '
+                         f'{", ".join(est.drives)} |')
+        lines += ['', f'Yaw rate of the IMU\'s unit against the yaw plane over the '
+                  f'{len(cornering.windows)} window(s): RMS {1e3 * before:.2f} mrad/s with the '
+                  f'configured stiffnesses, {1e3 * after:.2f} mrad/s calibrated (the steering '
+                  f'stamps fitted {1e3 * cornering.lag:+.1f} ms late beside them).', '',
+                  '![yaw rate against the model](yaw.png)']
+        _plot_yaw(folder / 'yaw.png', cornering, yaw, rate_index, plt)
     if lever is not None:
         lines += ['', '## IMU lever arm (a check of `imu.position` x, not changed)', '',
                   f'`x_imu - x_0` (x_0: the IMU unit\'s point without lateral velocity) from '
@@ -112,3 +133,25 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
     return report
 
 
+
+
+def _plot_yaw(path: Path, cornering: CorneringEstimate, yaw: YawPlane, rate_index: int,
+              plt: object) -> None:
+    """The window with the largest yaw rate: measured, configured and calibrated model."""
+    window = max(cornering.windows, key=lambda w: float(abs(w.yaw_rate).max()))
+    calibrated = yaw.with_cornering(cornering.stiffness(yaw.cornering))
+    fig, ax = plt.subplots(figsize=(9.0, 3.5), dpi=100)
+    t = window.t - window.t[0]
+    ax.plot(t, window.yaw_rate, color='k', lw=0.8, label='gyro (base_link z)')
+    ax.plot(t, yaw_rate_response(yaw, window, rate_index), ls=':', lw=1.0,
+            label='model, configured')
+    ax.plot(t, yaw_rate_response(calibrated, window, rate_index), lw=1.0,
+            label='model, calibrated')
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('yaw rate [rad/s]')
+    ax.set_title(f'{window.drive}: yaw rate against the yaw-plane model', fontsize=9)
+    ax.grid(True, lw=0.3)
+    ax.legend(loc='upper right', fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, format='png', metadata={'Software': None})
+    plt.close(fig)

@@ -23,8 +23,8 @@ acceleration (the yaw rate smoothed over ``SMOOTHING`` s, differentiated) below
 window means are the observations.
 
 The understeer gradient is reported, not written: no single parameter holds it (it comes from
-the axles' cornering stiffnesses, loads and the trailer), so the cornering stiffnesses keep
-their configured values.
+the axles' cornering stiffnesses, loads and the trailer); the cornering stiffnesses are
+identified from the transients instead (``calibrate.cornering``).
 """
 
 from __future__ import annotations

@@ -7,18 +7,21 @@ import math
 import sys
 from pathlib import Path
 
-HELP = ('identify the IMU mounting and the steering ratio from recorded drives, into a '
-        'calibrated parameter file')
+HELP = ('identify the IMU mounting, the steering ratio and the axle cornering stiffnesses '
+        'from recorded drives, into a calibrated parameter file')
 DESCRIPTION = (
     'Read the drives (ROS 2 or ROS 1 bags, with the topics and types options of replay) and '
     'identify the IMU mounting imu.rotation (roll and pitch from gravity at standstill, yaw '
     'from the direction of straight-line acceleration and braking) and the effective '
     'steering.ratio (steady turns; the understeer gradient too where they are at two '
-    'speeds, reported), each with a 95 %% interval. NEW.yaml is CONFIG with those values '
-    'replaced (keys and comments kept, each change marked with a comment naming the drives), '
-    'written only if it is a valid configuration. Cornering stiffness, roll stiffness and '
-    'damping and C.G. height are not identified by this version: they keep their configured '
-    'values. Drives from which nothing can be identified: one line and exit status 2.')
+    'speeds, reported) and the axle cornering stiffnesses axles.cornering_stiffness (the '
+    'yaw-plane model fitted to the gyro\'s yaw rate over lane changes and other transients '
+    'above 0.1 g at 10 m/s or more: a factor per axle set), each with a 95 %% interval. '
+    'NEW.yaml is CONFIG with those values replaced (keys and comments kept, each change '
+    'marked with a comment naming the drives), written only if it is a valid configuration. '
+    'Roll stiffness and damping and C.G. height are not identified by this version: they '
+    'keep their configured values. Drives from which nothing can be identified: one line and '
+    'exit status 2.')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         rotation_matrix,
         write_parameter_file,
     )
+    from tank_slosh_ros.calibrate.cornering import estimate_cornering
     from tank_slosh_ros.calibrate.lever import estimate_lever
     from tank_slosh_ros.calibrate.report import write_report
     from tank_slosh_ros.calibrate.steering import MIN_SPEED_SPREAD
@@ -83,6 +87,15 @@ def run(args: argparse.Namespace) -> int:
         steering = None
         reasons.append(str(exc))
     try:
+        cornering = estimate_cornering(
+            drives, yaw=observer.yaw, rate_index=observer.rate_index,
+            rotation=rotation_matrix(*rotation),
+            steer_scale=ratio_c / steering.ratio.value if steering is not None else 1.0)
+        reasons += list(cornering.not_identified.values())
+    except NotIdentifiableError as exc:
+        cornering = None
+        reasons.append(str(exc))
+    try:
         lever = estimate_lever(drives, rotation=rotation_matrix(*rotation))
     except NotIdentifiableError as exc:
         lever = None
@@ -92,10 +105,12 @@ def run(args: argparse.Namespace) -> int:
     if args.report is not None:
         report = write_report(args.report, config=args.config, drives=drives,
                               configured=configured, mounting=mounting, steering=steering,
-                              configured_ratio=ratio_c, lever=lever, configured_lever=lever_c,
+                              configured_ratio=ratio_c, cornering=cornering,
+                              yaw=observer.yaw, rate_index=observer.rate_index,
+                              lever=lever, configured_lever=lever_c,
                               reasons=reasons, kept=NOT_IDENTIFIED)
         print(f'wrote {report}')
-    if mounting is None and steering is None:
+    if mounting is None and steering is None and not (cornering and cornering.scales):
         print(f'tank-slosh calibrate: {"; ".join(reasons)}; nothing written', file=sys.stderr)
         return 2
     changes = {}
@@ -127,8 +142,25 @@ def run(args: argparse.Namespace) -> int:
             f'{k.value:+.2e} rad s²/m, 95 % [{k.low:+.2e}, {k.high:+.2e}]' if k is not None
             else f'not identified (it needs 3 steady turns spread over '
                  f'{MIN_SPEED_SPREAD:g} m/s of speed)')
-            + f'; the configured model\'s {steering.model_understeer:+.2e} (reported only: '
-              'the cornering stiffnesses keep their values)')
+            + f'; the configured model\'s {steering.model_understeer:+.2e} (reported only)')
+    if cornering is not None and cornering.scales:
+        stiffness = config.params['axles.cornering_stiffness']
+        names = config.params['axles.names']
+        notes = '; '.join(f'{k} x{e.value:.3f} [{e.low:.3f}, {e.high:.3f}]'
+                          for k, e in cornering.scales.items())
+        drives_used = sorted({n for e in cornering.scales.values() for n in e.drives})
+        changes['axles.cornering_stiffness'] = (
+            cornering.stiffness(stiffness),
+            f'calibrated from {", ".join(drives_used)} (95 %: {notes})')
+        for name, est in cornering.scales.items():
+            groups = ', '.join(names[i] for i in cornering.groups[name])
+            print(f'cornering stiffness, {name} axles ({groups}): x{est.value:.4f} 95 % '
+                  f'[{est.low:.4f}, {est.high:.4f}] of the configured '
+                  f'({est.windows} window{"s" if est.windows != 1 else ""})')
+        before, after = cornering.rms
+        print(f'yaw rate against the model: RMS {1e3 * before:.2f} mrad/s configured, '
+              f'{1e3 * after:.2f} mrad/s calibrated (the steering stamps fitted '
+              f'{1e3 * cornering.lag:+.1f} ms late)')
     if lever is not None:
         agrees = (lever.low > 0.0) == (lever_c > 0.0) or lever.low <= 0.0 <= lever.high
         print(f'imu lever arm x - x_0 {lever.value:+.2f} m, 95 % [{lever.low:+.2f}, '

@@ -50,6 +50,9 @@ class YawPlane:
                  on_trailer: np.ndarray, axle_loads: np.ndarray, friction: float,
                  masses: list[tuple[float, float, float, bool]], hitch_x: float | None
                  ) -> None:
+        self._arguments = {'axle_x': axle_x, 'steered': steered, 'on_trailer': on_trailer,
+                           'axle_loads': axle_loads, 'friction': friction, 'masses': masses,
+                           'hitch_x': hitch_x}
         self.articulated = hitch_x is not None
         self.n_states = 8 if self.articulated else 6
         self._cornering = np.asarray(cornering, dtype=float)
@@ -85,6 +88,25 @@ class YawPlane:
                                   self._cap]).astype(np.float64)
         self.kernel_array = np.ascontiguousarray(np.concatenate([header, groups.ravel()]))
         """The parameter array ``yp`` of ``_kernels.yaw_derivatives``."""
+
+    @property
+    def cornering(self) -> np.ndarray:
+        """Cornering stiffness per group, N/rad (a copy)."""
+        return self._cornering.copy()
+
+    @property
+    def steered(self) -> np.ndarray:
+        """Whether each group is steered (a copy)."""
+        return self._steered.copy()
+
+    @property
+    def trailer_axles(self) -> np.ndarray:
+        """Whether each group is on the semitrailer (a copy; all False when rigid)."""
+        return self._trailer_axle.copy()
+
+    def with_cornering(self, cornering: np.ndarray) -> YawPlane:
+        """The same vehicle with the cornering stiffness per group ``cornering`` (N/rad)."""
+        return YawPlane(cornering=np.asarray(cornering, dtype=float), **self._arguments)
 
     @property
     def mass(self) -> float:
