@@ -30,6 +30,10 @@ TRANSIENTS = (
     ('sine_with_dwell', 20.0, {'amplitude': 0.02, 'duration': 10.0}),   # ~0.17 g, open loop
     ('double_lane_change', 18.0, {'offset': 1.5}),                      # ~0.15 g, a driver
 )
+STEADY = ('steady_turn', 10.0, {'radius': 60.0, 'duration': 25.0})     # ~0.17 g, its ramp in
+"""With the steering factor fitted beside the stiffnesses, transients at 18-20 m/s alone
+cannot tell it from the steered axle's stiffness (both set the yaw rate's gain); a turn at
+another speed can."""
 
 
 def _truck(name: str, scale: list[float]):
@@ -40,9 +44,9 @@ def _truck(name: str, scale: list[float]):
     return config_from_parameters(params, f'{name} with cornering x{scale}')
 
 
-def _synth(folder: Path, truck) -> list[Path]:
+def _synth(folder: Path, truck, drives=(*TRANSIENTS, STEADY)) -> list[Path]:
     paths = []
-    for manoeuvre, speed, overrides in TRANSIENTS:
+    for manoeuvre, speed, overrides in drives:
         path = folder / manoeuvre
         write_synthetic_bag(truck, manoeuvre, path, speed=speed, overrides=overrides,
                             imu_rate=100.0, seed=len(paths) + 3)
@@ -83,8 +87,9 @@ def test_semitrailer_cornering_stiffnesses_recovered_within_5_percent(semitraile
         assert low <= truth <= high, printed
         assert written[i] == pytest.approx(configured[i] * value, rel=1e-3)
     changed = [ln for ln in out.read_text().splitlines() if 'cornering_stiffness:' in ln]
-    assert len(changed) == 1 and 'calibrated from double_lane_change, sine_with_dwell' in \
-        changed[0] and f'was {configured}' in changed[0], changed
+    assert len(changed) == 1 and 'calibrated from double_lane_change, sine_with_dwell, ' \
+        'steady_turn' in changed[0] and f'was {configured}' in changed[0], changed
+    assert 'steering.ratio 1.0' in printed or 'steering.ratio 0.99' in printed, printed
     text = (report / 'report.md').read_text()
     assert '## Cornering stiffness' in text and '| steered | 0 |' in text
     assert (report / 'yaw.png').stat().st_size > 10_000
@@ -106,10 +111,27 @@ def test_rigid_truck_front_and_rear_recovered_within_5_percent(tmp_path):
         e = est.scales[name]
         assert e.value == pytest.approx(truth, rel=0.05), e
         assert e.low <= truth <= e.high, e
-        assert e.windows == 2
+        assert e.windows == 3
     # a nuisance parameter: the steering topic's arrival stamps are late (1-3 ms of transport,
     # and the 50 Hz samples' interpolation), far inside the bound of 0.2 s
     assert 0.0 < est.lag < 0.02, est.lag
+
+
+def test_transients_at_one_speed_leave_the_steered_axle_unidentified(tmp_path):
+    """Without the turn at 10 m/s the steered axle's stiffness and the steering factor are
+    confounded: reported as not identifiable (kept), the others still found."""
+    truck = _truck('tank_semitrailer.yaml', [0.75, 1.3, 1.0])
+    drives = [read_drive(p, typestore=load_typestore(), inputs=InputTopics())
+              for p in _synth(tmp_path, truck, TRANSIENTS)]
+    observer = Estimator(load_config(shipped_config('tank_semitrailer.yaml'))).observer
+    est = estimate_cornering(drives, yaw=observer.yaw, rate_index=observer.rate_index,
+                             rotation=np.eye(3))
+    assert 'steered' in est.not_identified and 'steered' not in est.scales
+    assert 'not identifiable: 95 % interval' in est.not_identified['steered']
+    for name, truth in (('unsteered', 1.3), ('trailer', 1.0)):
+        e = est.scales[name]
+        assert e.value == pytest.approx(truth, rel=0.05) and e.low <= truth <= e.high, e
+    assert est.steering_gain.half_width > 0.05 * est.steering_gain.value   # not taken
 
 
 def test_drives_that_do_not_excite_the_yaw_plane_are_refused_with_the_reason(tmp_path):

@@ -7,14 +7,16 @@ linearly and held over each step's first three stages), and the cornering stiffn
 axle set is scaled so that the model's yaw rate of the IMU's unit matches the gyro's (about
 ``base_link`` z, by the mounting): least squares (``scipy.optimize.least_squares``) in the
 logarithms of the scales, with a constant gyro bias per window (a bias of 0.03 °/s is 1 % of a
-lane change's yaw rate) and one lag of the steering stamps (a ``Float64`` steering topic has
-no stamp: its samples carry their arrival times, some ms late, which makes the fitted tyres
-stiffer) fitted beside them, the residuals counted after ``BURN_IN`` s of each window (the
-model starts straight at the window's speed). Axle sets: the steered groups of the tractor (or
-rigid vehicle), its other groups, and the semitrailer's groups; a set the vehicle lacks is left
-out. The identification of tyre cornering stiffness from yaw-rate and steering records by
-output-error least squares is the classical one (e.g. Sierra, Tseng, Jain & Peng, *Vehicle
-System Dynamics* 44 suppl. 1, 2006; Bevly, Ryu & Gerdes, *IEEE Trans. ITS* 7(4), 2006).
+lane change's yaw rate), one lag of the steering stamps (a ``Float64`` steering topic has no
+stamp: its samples carry their arrival times, some ms late, which makes the fitted tyres
+stiffer) and a factor on the steering (the steady turns' ratio assumes the configured
+understeer gradient, which the tyres being calibrated set) fitted beside them, the residuals
+counted after ``BURN_IN`` s of each window (the model starts straight at the window's speed).
+Axle sets: the steered groups of the tractor (or rigid vehicle), its other groups, and the
+semitrailer's groups; a set the vehicle lacks is left out. The identification of tyre cornering
+stiffness from yaw-rate and steering records by output-error least squares is the classical one
+(e.g. Sierra, Tseng, Jain & Peng, *Vehicle System Dynamics* 44 suppl. 1, 2006; Bevly, Ryu &
+Gerdes, *IEEE Trans. ITS* 7(4), 2006).
 
 The lateral acceleration is not fitted: the IMU's lateral specific force holds ``g sin φ`` of
 the body's roll, on a tank semitrailer about a third of ``a_y`` (``roll_plane``), so it
@@ -48,6 +50,7 @@ from tank_slosh_ros.physics.yaw_plane import YawPlane
 
 __all__ = [
     'AXLE_SETS',
+    'MAX_STEERING_WIDTH',
     'CorneringEstimate',
     'YawWindow',
     'estimate_cornering',
@@ -70,8 +73,13 @@ STEP = 0.005
 """s, the RK4 step (at 0.02 s the scales came out 1-3 % off on the model's own truck)."""
 BURN_IN = 2.0
 """s at each window's start left out of the residuals."""
+SCALE_RANGE = (0.2, 5.0)
+"""Factors searched, on the stiffnesses and on the steering."""
 MAX_LAG = 0.2
 """s, the largest lag of the steering stamps fitted (either way)."""
+MAX_STEERING_WIDTH = 0.05
+"""Largest relative half-width of the steering factor's interval for ``calibrate`` to take
+the steering ratio from it."""
 MAX_RELATIVE_WIDTH = 0.10
 """Largest half-width of a 95 % interval, relative to its scale, to count as identified."""
 AXLE_SETS = ('steered', 'unsteered', 'trailer')
@@ -89,7 +97,7 @@ class YawWindow:
         speed: Forward speed, m/s.
         accel: Its derivative, m/s².
         yaw_rate: Measured yaw rate of the IMU's unit about base_link z, rad/s.
-        steer_t: The steering samples' stamps, s, for ``lagged``.
+        steer_t: The steering samples' stamps, s, for ``steered``.
         steer_samples: Their road-wheel angles, rad.
     """
 
@@ -102,10 +110,13 @@ class YawWindow:
     steer_t: np.ndarray
     steer_samples: np.ndarray
 
-    def lagged(self, lag: float) -> YawWindow:
-        """The window for steering stamps ``lag`` s late: the angle stamped ``t + lag`` at t."""
-        return dataclasses.replace(self, steer=np.interp(self.t + lag, self.steer_t,
-                                                         self.steer_samples))
+    def steered(self, lag: float, gain: float) -> YawWindow:
+        """The window with the road-wheel angle ``gain`` times the one stamped ``t + lag``.
+
+        For steering stamps ``lag`` s late, and a steering ratio off by the factor ``1/gain``.
+        """
+        return dataclasses.replace(self, steer=gain * np.interp(self.t + lag, self.steer_t,
+                                                                self.steer_samples))
 
 
 @dataclass(frozen=True)
@@ -121,6 +132,9 @@ class CorneringEstimate:
         windows: The windows fitted.
         rms: ``(configured, calibrated)`` RMS yaw-rate residual over them, rad/s.
         lag: How late the steering samples' stamps are, fitted beside the scales, s.
+        steering_gain: The factor on the road-wheel angle given (``steer_scale`` times the
+            steering read with the configured ratio) fitted beside the scales: the true
+            ratio is the one used divided by it.
     """
 
     scales: dict[str, Estimate]
@@ -129,6 +143,7 @@ class CorneringEstimate:
     windows: list[YawWindow]
     rms: tuple[float, float]
     lag: float
+    steering_gain: Estimate
 
     def stiffness(self, configured: Sequence[float]) -> list[float]:
         """Cornering stiffness per group (N/rad): ``configured`` times its set's scale."""
@@ -271,20 +286,23 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
         return yaw.with_cornering(c)
 
     n = len(names)
-    m = n + 1 + len(windows)          # the scales' logarithms, the steering lag, the biases
+    nw = len(windows)
+    m = n + 2 + nw       # the scales' logarithms, the steering gain's, the stamps' lag, biases
 
     def residuals(p: np.ndarray) -> np.ndarray:
         plane = model(p[:n])
+        gain = math.exp(p[n])
         return np.concatenate([
-            (yaw_rate_response(plane, w.lagged(p[n]), rate_index) + bias - w.yaw_rate)[k]
-            for w, k, bias in zip(windows, keep, p[n + 1:], strict=True)])
+            (yaw_rate_response(plane, w.steered(p[n + 1], gain), rate_index) + bias
+             - w.yaw_rate)[k] for w, k, bias in zip(windows, keep, p[n + 2:], strict=True)])
 
     start = residuals(np.zeros(m))
+    log_range = math.log(SCALE_RANGE[0]), math.log(SCALE_RANGE[1])
     fit = optimize.least_squares(
         residuals, np.zeros(m), diff_step=1e-3,
-        x_scale=np.r_[np.full(n, 0.1), 0.01, np.full(len(windows), 1e-3)],
-        bounds=(np.r_[np.full(n, math.log(0.2)), -MAX_LAG, np.full(len(windows), -np.inf)],
-                np.r_[np.full(n, math.log(5.0)), MAX_LAG, np.full(len(windows), np.inf)]))
+        x_scale=np.r_[np.full(n + 1, 0.1), 0.01, np.full(nw, 1e-3)],
+        bounds=(np.r_[np.full(n + 1, log_range[0]), -MAX_LAG, np.full(nw, -np.inf)],
+                np.r_[np.full(n + 1, log_range[1]), MAX_LAG, np.full(nw, np.inf)]))
     res, jac = fit.fun, fit.jac
     dof = len(res) - len(fit.x)
     pieces = np.cumsum([int(k.sum()) for k in keep])[:-1]
@@ -296,13 +314,15 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
         cov = np.full((len(fit.x), len(fit.x)), math.inf)
     t = float(stats.t.ppf(0.975, dof))
     used = tuple(sorted({w.drive for w in windows}))
+    def estimate(i: int) -> Estimate:
+        sigma = math.sqrt(cov[i, i]) if cov[i, i] >= 0.0 else math.inf
+        return Estimate(math.exp(fit.x[i]), math.exp(fit.x[i] - t * sigma),
+                        math.exp(fit.x[i] + t * sigma), len(windows), used)
+
     scales, lost = {}, {}
     for i, name in enumerate(names):
-        sigma = math.sqrt(cov[i, i]) if cov[i, i] >= 0.0 else math.inf
-        value = math.exp(fit.x[i])
-        est = Estimate(value, math.exp(fit.x[i] - t * sigma), math.exp(fit.x[i] + t * sigma),
-                       len(windows), used)
-        if not est.half_width <= MAX_RELATIVE_WIDTH * value:
+        est = estimate(i)
+        if not est.half_width <= MAX_RELATIVE_WIDTH * est.value:
             lost[name] = (f'cornering stiffness of the {name} axles not identifiable: 95 % '
                           f'interval [{est.low:.3g}, {est.high:.3g}] x configured is wider '
                           f'than ±{MAX_RELATIVE_WIDTH:.0%}')
@@ -311,4 +331,4 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
     rms_after = math.sqrt(float(res @ res) / len(res))
     return CorneringEstimate(scales=scales, not_identified=lost, groups=sets, windows=windows,
                              rms=(math.sqrt(float(start @ start) / len(start)), rms_after),
-                             lag=float(fit.x[n]))
+                             lag=float(fit.x[n + 1]), steering_gain=estimate(n))

@@ -14,6 +14,7 @@ from tank_slosh_ros.calibrate.mounting import (
     rotation_matrix,
     speed_at,
 )
+from tank_slosh_ros.calibrate.roll import RollEstimate
 from tank_slosh_ros.calibrate.steering import SteeringEstimate
 from tank_slosh_ros.physics.yaw_plane import YawPlane
 
@@ -28,6 +29,7 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  configured: Sequence[float], mounting: MountingEstimate | None,
                  steering: SteeringEstimate | None, configured_ratio: float,
                  cornering: CorneringEstimate | None, yaw: YawPlane, rate_index: int,
+                 roll: RollEstimate | None,
                  lever: Estimate | None, configured_lever: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
     """``folder/report.md``, ``folder/mounting.png`` and ``folder/yaw.png``; the report's path.
@@ -69,7 +71,8 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                       'sensor noise; a road grade or bank at that place is not averaged out).']
     if steering is not None:
         r, k = steering.ratio, steering.understeer
-        lines += ['', '## Steering (`steering.ratio`; understeer gradient K, reported only)', '',
+        lines += ['', '## Steering from steady turns (`steering.ratio`; understeer gradient K, '
+                  'reported only)', '',
                   '| quantity | configured model | calibrated | 95 % interval | steady turns |',
                   '| --- | --- | --- | --- | --- |',
                   f'| steering.ratio | {configured_ratio:g} | {r.value:.4f} | '
@@ -89,12 +92,32 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
             lines.append(f'| {name} | {", ".join(str(i) for i in cornering.groups[name])} | '
                          f'{est.value:.4f} | [{est.low:.4f}, {est.high:.4f}] | {est.windows} | '
                          f'{", ".join(est.drives)} |')
+        g = cornering.steering_gain
+        lines.append(f'| steering factor (on the road-wheel angle used) | | {g.value:.4f} | '
+                     f'[{g.low:.4f}, {g.high:.4f}] | {g.windows} | {", ".join(g.drives)} |')
+        lines += ['', 'Where the steering factor\'s interval is narrower than the steady '
+                  'turns\', `steering.ratio` is the ratio used divided by it (the steady turns '
+                  'assume the configured understeer gradient).']
         lines += ['', f'Yaw rate of the IMU\'s unit against the yaw plane over the '
                   f'{len(cornering.windows)} window(s): RMS {1e3 * before:.2f} mrad/s with the '
                   f'configured stiffnesses, {1e3 * after:.2f} mrad/s calibrated (the steering '
                   f'stamps fitted {1e3 * cornering.lag:+.1f} ms late beside them).', '',
                   '![yaw rate against the model](yaw.png)']
         _plot_yaw(folder / 'yaw.png', cornering, yaw, rate_index, plt)
+    if roll is not None:
+        e, g = roll.scale, roll.gain
+        lines += ['', '## Suspension roll stiffness (`axles.suspension_stiffness`, one factor)',
+                  '', '| quantity | configured model | calibrated | 95 % interval | windows |',
+                  '| --- | --- | --- | --- | --- |',
+                  f'| roll gain, rad per m/s² | {roll.model_gain:.4g} | {g.value:.4g} | '
+                  f'[{g.low:.4g}, {g.high:.4g}] | {g.windows} |',
+                  f'| stiffness factor | 1 | {e.value:.4f} | [{e.low:.4f}, {e.high:.4f}] | '
+                  f'{e.windows} |', '',
+                  'Steady windows (a_y m/s², body roll rad): ' + ', '.join(
+                      f'({a:.2f}, {p:.4f})' for a, p in zip(roll.lateral, roll.roll,
+                                                             strict=True))
+                  + f'; intercept {roll.offset:+.4f} rad. The C.G. height is taken as '
+                  'configured: a steady turn cannot tell it from the roll stiffness.']
     if lever is not None:
         lines += ['', '## IMU lever arm (a check of `imu.position` x, not changed)', '',
                   f'`x_imu - x_0` (x_0: the IMU unit\'s point without lateral velocity) from '
@@ -145,8 +168,9 @@ def _plot_yaw(path: Path, cornering: CorneringEstimate, yaw: YawPlane, rate_inde
     ax.plot(t, window.yaw_rate, color='k', lw=0.8, label='gyro (base_link z)')
     ax.plot(t, yaw_rate_response(yaw, window, rate_index), ls=':', lw=1.0,
             label='model, configured')
-    ax.plot(t, yaw_rate_response(calibrated, window, rate_index), lw=1.0,
-            label='model, calibrated')
+    fitted = window.steered(cornering.lag, cornering.steering_gain.value)
+    ax.plot(t, yaw_rate_response(calibrated, fitted, rate_index), lw=1.0,
+            label='model, calibrated (with the fitted steering factor and lag)')
     ax.set_xlabel('t [s]')
     ax.set_ylabel('yaw rate [rad/s]')
     ax.set_title(f'{window.drive}: yaw rate against the yaw-plane model', fontsize=9)

@@ -7,8 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-HELP = ('identify the IMU mounting, the steering ratio and the axle cornering stiffnesses '
-        'from recorded drives, into a calibrated parameter file')
+HELP = ('identify the IMU mounting, the steering ratio, the axle cornering stiffnesses and '
+        'the suspension roll stiffness from recorded drives, into a calibrated parameter file')
 DESCRIPTION = (
     'Read the drives (ROS 2 or ROS 1 bags, with the topics and types options of replay) and '
     'identify the IMU mounting imu.rotation (roll and pitch from gravity at standstill, yaw '
@@ -19,9 +19,10 @@ DESCRIPTION = (
     'above 0.1 g at 10 m/s or more: a factor per axle set), each with a 95 %% interval. '
     'NEW.yaml is CONFIG with those values replaced (keys and comments kept, each change '
     'marked with a comment naming the drives), written only if it is a valid configuration. '
-    'Roll stiffness and damping and C.G. height are not identified by this version: they '
-    'keep their configured values. Drives from which nothing can be identified: one line and '
-    'exit status 2.')
+    'The suspension roll stiffness axles.suspension_stiffness comes from the roll gain of '
+    'steady turns (a factor on every group, the C.G. height taken as configured). Roll '
+    'damping and C.G. height are not identified by this version: they keep their configured '
+    'values. Drives from which nothing can be identified: one line and exit status 2.')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,9 +53,11 @@ def run(args: argparse.Namespace) -> int:
         rotation_matrix,
         write_parameter_file,
     )
-    from tank_slosh_ros.calibrate.cornering import estimate_cornering
+    from tank_slosh_ros.calibrate.cornering import MAX_STEERING_WIDTH, estimate_cornering
     from tank_slosh_ros.calibrate.lever import estimate_lever
+    from tank_slosh_ros.calibrate.mounting import Estimate
     from tank_slosh_ros.calibrate.report import write_report
+    from tank_slosh_ros.calibrate.roll import estimate_roll_stiffness
     from tank_slosh_ros.calibrate.steering import MIN_SPEED_SPREAD
     from tank_slosh_ros.commands.replay import input_topics
     from tank_slosh_ros.config import load_config
@@ -86,14 +89,34 @@ def run(args: argparse.Namespace) -> int:
     except NotIdentifiableError as exc:
         steering = None
         reasons.append(str(exc))
+    ratio_used = steering.ratio.value if steering is not None else ratio_c
+    ratio, ratio_from = (steering.ratio, f'{steering.ratio.windows} steady turns at '
+                         f'{min(steering.speeds):.1f}-{max(steering.speeds):.1f} m/s') \
+        if steering is not None else (None, '')
     try:
         cornering = estimate_cornering(
             drives, yaw=observer.yaw, rate_index=observer.rate_index,
-            rotation=rotation_matrix(*rotation),
-            steer_scale=ratio_c / steering.ratio.value if steering is not None else 1.0)
+            rotation=rotation_matrix(*rotation), steer_scale=ratio_c / ratio_used)
         reasons += list(cornering.not_identified.values())
     except NotIdentifiableError as exc:
         cornering = None
+        reasons.append(str(exc))
+    if cornering is not None and cornering.scales:
+        # the transients' ratio, where it is sharp and the sharper: it knows the tyres'
+        # understeer, which the steady turns' takes from the configuration
+        g = cornering.steering_gain
+        joint = Estimate(ratio_used / g.value, ratio_used / g.high, ratio_used / g.low,
+                         g.windows, g.drives)
+        sharp = joint.half_width / joint.value
+        if sharp <= MAX_STEERING_WIDTH and (
+                steering is None or sharp < steering.ratio.half_width / steering.ratio.value):
+            ratio, ratio_from = joint, (f'the transients, {g.windows} windows, beside the '
+                                        f'cornering stiffnesses')
+    try:
+        roll = estimate_roll_stiffness(drives, rotation=rotation_matrix(*rotation),
+                                       vehicle=config.require_vehicle(), tank=config.tank)
+    except NotIdentifiableError as exc:
+        roll = None
         reasons.append(str(exc))
     try:
         lever = estimate_lever(drives, rotation=rotation_matrix(*rotation))
@@ -105,12 +128,13 @@ def run(args: argparse.Namespace) -> int:
     if args.report is not None:
         report = write_report(args.report, config=args.config, drives=drives,
                               configured=configured, mounting=mounting, steering=steering,
-                              configured_ratio=ratio_c, cornering=cornering,
+                              configured_ratio=ratio_c, cornering=cornering, roll=roll,
                               yaw=observer.yaw, rate_index=observer.rate_index,
                               lever=lever, configured_lever=lever_c,
                               reasons=reasons, kept=NOT_IDENTIFIED)
         print(f'wrote {report}')
-    if mounting is None and steering is None and not (cornering and cornering.scales):
+    if mounting is None and steering is None and roll is None \
+            and not (cornering and cornering.scales):
         print(f'tank-slosh calibrate: {"; ".join(reasons)}; nothing written', file=sys.stderr)
         return 2
     changes = {}
@@ -130,13 +154,16 @@ def run(args: argparse.Namespace) -> int:
             print(f'imu.rotation {name:5s} {math.degrees(est.value):+9.3f} deg  95 % '
                   f'[{math.degrees(est.low):+.3f}, {math.degrees(est.high):+.3f}]  '
                   f'({est.windows} window{"s" if est.windows != 1 else ""})')
+    if ratio is not None:
+        changes['steering.ratio'] = (ratio.value, f'calibrated from {", ".join(ratio.drives)} '
+                                                  f'(95 %: [{ratio.low:.4g}, {ratio.high:.4g}])')
+        print(f'steering.ratio {ratio.value:.4f}  95 % [{ratio.low:.4f}, {ratio.high:.4f}]  '
+              f'({ratio_from}; configured {ratio_c:g})')
     if steering is not None:
-        est = steering.ratio
-        changes['steering.ratio'] = (est.value, f'calibrated from {", ".join(est.drives)} '
-                                                f'(95 %: [{est.low:.4g}, {est.high:.4g}])')
-        print(f'steering.ratio {est.value:.4f}  95 % [{est.low:.4f}, {est.high:.4f}]  '
-              f'({est.windows} steady turns at {min(steering.speeds):.1f}-'
-              f'{max(steering.speeds):.1f} m/s; configured {ratio_c:g})')
+        if ratio is not steering.ratio:
+            r = steering.ratio
+            print(f'steady turns alone: steering.ratio {r.value:.4f} 95 % [{r.low:.4f}, '
+                  f'{r.high:.4f}] (with the configured understeer gradient; not used)')
         k = steering.understeer
         print('understeer gradient ' + (
             f'{k.value:+.2e} rad s²/m, 95 % [{k.low:+.2e}, {k.high:+.2e}]' if k is not None
@@ -161,6 +188,18 @@ def run(args: argparse.Namespace) -> int:
         print(f'yaw rate against the model: RMS {1e3 * before:.2f} mrad/s configured, '
               f'{1e3 * after:.2f} mrad/s calibrated (the steering stamps fitted '
               f'{1e3 * cornering.lag:+.1f} ms late)')
+    if roll is not None:
+        est, gain = roll.scale, roll.gain
+        stiffness = config.params['axles.suspension_stiffness']
+        changes['axles.suspension_stiffness'] = (
+            [k * est.value for k in stiffness],
+            f'calibrated from {", ".join(est.drives)} (95 %: x[{est.low:.3f}, {est.high:.3f}] '
+            f'of the configured)')
+        print(f'suspension roll stiffness x{est.value:.4f} 95 % [{est.low:.4f}, '
+              f'{est.high:.4f}] of the configured (roll gain {gain.value:.4g} rad per m/s², '
+              f'95 % [{gain.low:.4g}, {gain.high:.4g}], the configured model\'s '
+              f'{roll.model_gain:.4g}; {est.windows} steady windows; C.G. height as '
+              f'configured)')
     if lever is not None:
         agrees = (lever.low > 0.0) == (lever_c > 0.0) or lever.low <= 0.0 <= lever.high
         print(f'imu lever arm x - x_0 {lever.value:+.2f} m, 95 % [{lever.low:+.2f}, '
