@@ -75,11 +75,22 @@ def _numbers(line: str) -> tuple[float, float, float]:
     return value, low, high
 
 
-def test_every_parameter_within_5_percent_and_inside_its_interval(drives, tmp_path, capsys):
-    out = tmp_path / 'new.yaml'
-    assert main(['calibrate', *map(str, drives), '--config', str(CONFIG), '--out', str(out),
-                 '--report', str(tmp_path / 'report')]) == 0
-    printed = capsys.readouterr().out
+@pytest.fixture(scope='module')
+def calibrated(drives, tmp_path_factory) -> tuple[str, Path]:
+    """What ``calibrate`` printed, and NEW.yaml."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp('calibrated') / 'new.yaml'
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(['calibrate', *map(str, drives), '--config', str(CONFIG), '--out',
+                     str(out), '--report', str(out.parent / 'report')]) == 0
+    return printed.getvalue(), out
+
+
+def test_every_parameter_within_5_percent_and_inside_its_interval(calibrated):
+    printed, out = calibrated
     lines = printed.splitlines()
 
     def line(prefix: str) -> str:
@@ -105,3 +116,39 @@ def test_every_parameter_within_5_percent_and_inside_its_interval(drives, tmp_pa
         for got, was, factor in zip(new.params[key], configured.params[key], truth,
                                     strict=True):
             assert got == pytest.approx(was * factor, rel=0.05), key
+
+
+def _ltr_rms(bags: list[Path], config: Path, out: Path) -> tuple[int, list[float | None]]:
+    import json
+
+    status = main(['validate', *map(str, bags), '--config', str(config), '--out', str(out),
+                   '--no-plots'])
+    reports = [out / b.name / 'report.json' for b in bags]
+    return status, [json.loads(r.read_text())['metrics']['ltr_rms'] if r.exists() else None
+                    for r in reports]
+
+
+def test_replay_with_the_new_file_is_as_good_as_the_true_configuration(drives, calibrated,
+                                                                      tmp_path):
+    """``validate`` of the synthesised drives (they carry the truth): with the shipped file the
+    estimator refuses every IMU sample (gravity on the IMU's +y axis: the 90° roll), with
+    NEW.yaml its LTR error is within 5 % of what the true configuration gives (the issue asks
+    for at least halfway from the shipped file's)."""
+    from tank_slosh_ros.calibrate import write_parameter_file
+
+    truck, _ = _truck()
+    true_file = tmp_path / 'true.yaml'
+    write_parameter_file(CONFIG, true_file, {
+        'axles.cornering_stiffness': (truck.params['axles.cornering_stiffness'], 'truth'),
+        'axles.suspension_stiffness': (truck.params['axles.suspension_stiffness'], 'truth'),
+        'imu.rotation': (list(MOUNTING), 'truth'), 'steering.ratio': (STEERING, 'truth')})
+    bags = [p for p in drives if not p.name.startswith('start_stop')]     # no truth in those
+    status, shipped = _ltr_rms(bags, CONFIG, tmp_path / 'shipped')
+    assert status != 0 and shipped == [None] * len(bags)
+    assert 'accepted none of the' in (tmp_path / 'shipped' / 'fleet.md').read_text()
+    status, new = _ltr_rms(bags, calibrated[1], tmp_path / 'new')
+    assert status == 0
+    status, true = _ltr_rms(bags, true_file, tmp_path / 'true')
+    assert status == 0
+    for got, best in zip(new, true, strict=True):
+        assert got <= 1.05 * best, (new, true)          # 0.4-1.1 % above seen
