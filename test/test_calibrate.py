@@ -87,7 +87,9 @@ def test_cli_writes_a_valid_file_with_the_inputs_keys_and_comments(tmp_path, cap
     assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out', str(out),
                  '--report', str(report)]) == 0
     printed = capsys.readouterr().out
-    assert 'not identified by this version, kept as configured: roll damping' in printed
+    assert 'not identified by this version, kept as configured: C.G. height' in printed
+    assert 'kept as configured: roll damping not identifiable: it is fitted over the ' \
+           'transients' in printed
     assert 'kept as configured: roll stiffness not identifiable: ' in printed   # no turns
     assert 'kept as configured: cornering stiffness not identifiable: no drive above 0.1 g at ' \
            'more than 10 m/s' in printed                         # starts and stops only

@@ -8,8 +8,8 @@ Its drives: two straight starts and stops written with rosbags and numpy alone (
 same mounting), steady turns at 10 and 18 m/s, a sine with dwell and a double lane change
 (synthesised with the coupled model, IMU noise and bias, the steering topic rewritten with
 rosbags).  Acceptance (issue 14): every parameter within 5 % (the mounting within 0.5°) and
-inside its reported interval; what the drives do not excite (the roll damping, the C.G.
-height) reported as such.
+inside its reported interval; the roll damping, not perturbed, found as configured; the C.G.
+height, which these drives cannot tell from the roll stiffness, reported as not identified.
 """
 
 from __future__ import annotations
@@ -107,8 +107,10 @@ def test_every_parameter_within_5_percent_and_inside_its_interval(calibrated):
         assert value == pytest.approx(truth, rel=0.05) and low <= truth <= high, printed
     value, low, high = _numbers(line('suspension roll stiffness'))
     assert value == pytest.approx(SUSPENSION, rel=0.05) and low <= SUSPENSION <= high, printed
-    for what in ('roll damping', 'C.G. height'):
-        assert f'not identified by this version, kept as configured: {what}' in printed
+    # the damping is the configured one (not perturbed): found so, inside its interval
+    value, low, high = _numbers(line('suspension roll damping'))
+    assert value == pytest.approx(1.0, rel=0.05) and low <= 1.0 <= high, printed
+    assert 'not identified by this version, kept as configured: C.G. height' in printed
     new, configured = load_config(out), load_config(CONFIG)
     assert new.params['steering.ratio'] == pytest.approx(STEERING, rel=0.05)
     for key, truth in (('axles.cornering_stiffness', CORNERING),

@@ -7,14 +7,17 @@ understeer gradient where they are at two speeds) and the axle cornering stiffne
 (``axles.cornering_stiffness``, ``calibrate.cornering``: the yaw plane fitted to the gyro over
 transients, a factor per axle set) and the suspension roll stiffness
 (``axles.suspension_stiffness``, ``calibrate.roll``: the roll gain of steady turns, the C.G.
-height as configured), each with a 95 % interval.  The roll damping and the C.G. height are not
-identified yet: they keep their configured values, and the report says so.
+height as configured) and the roll damping (``axles.suspension_damping``,
+``calibrate.damping``: the coupled model's roll rate against the gyro over the transients),
+each with a 95 % interval.  The C.G. height is not identified yet: it keeps its configured
+value, and the report says so.
 
 - :mod:`.drives` reads a bag's IMU and odometry with the readers of ``replay``;
 - :mod:`.mounting` estimates the mounting;
 - :mod:`.steering` the steering ratio and the understeer gradient;
 - :mod:`.cornering` the cornering stiffnesses;
 - :mod:`.roll` the suspension roll stiffness;
+- :mod:`.damping` the suspension roll damping;
 - :mod:`.lever` checks the sign of the IMU's lever arm (``imu.position`` x, not changed);
 - :mod:`.paramfile` writes the new parameter file, the input's keys and comments kept;
 - :mod:`.report` writes the Markdown report and its plot.
@@ -36,7 +39,6 @@ from tank_slosh_ros.calibrate.steering import (
 )
 
 NOT_IDENTIFIED = (
-    ('axles.suspension_damping', 'roll damping'),
     ('vehicle.sprung_cg_height', 'C.G. height'),
 )
 """What this version does not identify (a parameter, and what it stands for): kept as

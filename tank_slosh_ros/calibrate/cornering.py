@@ -53,6 +53,7 @@ __all__ = [
     'MAX_STEERING_WIDTH',
     'CorneringEstimate',
     'YawWindow',
+    'autocorrelation_factor',
     'estimate_cornering',
     'yaw_rate_response',
     'yaw_windows',
@@ -135,6 +136,9 @@ class CorneringEstimate:
         steering_gain: The factor on the road-wheel angle given (``steer_scale`` times the
             steering read with the configured ratio) fitted beside the scales: the true
             ratio is the one used divided by it.
+        covariance: Covariance of the fitted ``log`` scales (of every set in ``groups``, in
+            its order), ``log`` steering gain and lag (s), for propagating their
+            uncertainty into what is fitted on top of them (``damping``).
     """
 
     scales: dict[str, Estimate]
@@ -144,6 +148,21 @@ class CorneringEstimate:
     rms: tuple[float, float]
     lag: float
     steering_gain: Estimate
+    covariance: np.ndarray
+
+    def with_offsets(self, offsets: np.ndarray) -> CorneringEstimate:
+        """The fit moved by ``offsets`` in the ``covariance``'s parameters.
+
+        Only the identified sets' scales move; the others stay at the configured value, as in
+        ``stiffness``.
+        """
+        names = list(self.groups)
+        scales = {k: dataclasses.replace(e, value=e.value * math.exp(offsets[names.index(k)]))
+                  for k, e in self.scales.items()}
+        gain = dataclasses.replace(self.steering_gain,
+                                   value=self.steering_gain.value * math.exp(offsets[-2]))
+        return dataclasses.replace(self, scales=scales, steering_gain=gain,
+                                   lag=self.lag + offsets[-1])
 
     def stiffness(self, configured: Sequence[float]) -> list[float]:
         """Cornering stiffness per group (N/rad): ``configured`` times its set's scale."""
@@ -239,7 +258,7 @@ def yaw_rate_response(yaw: YawPlane, window: YawWindow, rate_index: int) -> np.n
     return out
 
 
-def _autocorrelation_factor(residual: np.ndarray) -> float:
+def autocorrelation_factor(residual: np.ndarray) -> float:
     """Bartlett's ``1 + 2 Σ ρ_k`` up to the first non-positive ``ρ_k``."""
     r = residual - residual.mean()
     var = float(r @ r)
@@ -306,7 +325,7 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
     res, jac = fit.fun, fit.jac
     dof = len(res) - len(fit.x)
     pieces = np.cumsum([int(k.sum()) for k in keep])[:-1]
-    factor = float(np.average([_autocorrelation_factor(p) for p in np.split(res, pieces)],
+    factor = float(np.average([autocorrelation_factor(p) for p in np.split(res, pieces)],
                               weights=[int(k.sum()) for k in keep]))
     try:
         cov = float(res @ res) / dof * factor * np.linalg.inv(jac.T @ jac)
@@ -314,6 +333,7 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
         cov = np.full((len(fit.x), len(fit.x)), math.inf)
     t = float(stats.t.ppf(0.975, dof))
     used = tuple(sorted({w.drive for w in windows}))
+
     def estimate(i: int) -> Estimate:
         sigma = math.sqrt(cov[i, i]) if cov[i, i] >= 0.0 else math.inf
         return Estimate(math.exp(fit.x[i]), math.exp(fit.x[i] - t * sigma),
@@ -331,4 +351,5 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
     rms_after = math.sqrt(float(res @ res) / len(res))
     return CorneringEstimate(scales=scales, not_identified=lost, groups=sets, windows=windows,
                              rms=(math.sqrt(float(start @ start) / len(start)), rms_after),
-                             lag=float(fit.x[n + 1]), steering_gain=estimate(n))
+                             lag=float(fit.x[n + 1]), steering_gain=estimate(n),
+                             covariance=cov[:n + 2, :n + 2].copy())

@@ -29,7 +29,7 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  configured: Sequence[float], mounting: MountingEstimate | None,
                  steering: SteeringEstimate | None, configured_ratio: float,
                  cornering: CorneringEstimate | None, yaw: YawPlane, rate_index: int,
-                 roll: RollEstimate | None,
+                 roll: RollEstimate | None, damping: Estimate | None,
                  lever: Estimate | None, configured_lever: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
     """``folder/report.md``, ``folder/mounting.png`` and ``folder/yaw.png``; the report's path.
@@ -118,6 +118,13 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                                                              strict=True))
                   + f'; intercept {roll.offset:+.4f} rad. The C.G. height is taken as '
                   'configured: a steady turn cannot tell it from the roll stiffness.']
+    if damping is not None:
+        lines += ['', '## Suspension roll damping (`axles.suspension_damping`, one factor)', '',
+                  f'Factor {damping.value:.4f}, 95 % [{damping.low:.4f}, {damping.high:.4f}], '
+                  f'from the sprung roll rate over {damping.windows} transient window(s) '
+                  f'({", ".join(damping.drives)}) against the coupled model (yaw plane as '
+                  'calibrated, roll plane, dynamic slosh); the interval includes what the '
+                  'yaw plane\'s own fit carries into it.']
     if lever is not None:
         lines += ['', '## IMU lever arm (a check of `imu.position` x, not changed)', '',
                   f'`x_imu - x_0` (x_0: the IMU unit\'s point without lateral velocity) from '

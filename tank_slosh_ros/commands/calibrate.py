@@ -20,9 +20,11 @@ DESCRIPTION = (
     'NEW.yaml is CONFIG with those values replaced (keys and comments kept, each change '
     'marked with a comment naming the drives), written only if it is a valid configuration. '
     'The suspension roll stiffness axles.suspension_stiffness comes from the roll gain of '
-    'steady turns (a factor on every group, the C.G. height taken as configured). Roll '
-    'damping and C.G. height are not identified by this version: they keep their configured '
-    'values. Drives from which nothing can be identified: one line and exit status 2.')
+    'steady turns (a factor on every group, the C.G. height taken as configured), the roll '
+    'damping axles.suspension_damping from the roll rate over the transients (the coupled '
+    'model with its slosh). The C.G. height is not identified by this version: it keeps its '
+    'configured value. Drives from which nothing can be identified: one line and exit '
+    'status 2.')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         write_parameter_file,
     )
     from tank_slosh_ros.calibrate.cornering import MAX_STEERING_WIDTH, estimate_cornering
+    from tank_slosh_ros.calibrate.damping import estimate_roll_damping
     from tank_slosh_ros.calibrate.lever import estimate_lever
     from tank_slosh_ros.calibrate.mounting import Estimate
     from tank_slosh_ros.calibrate.report import write_report
@@ -70,7 +73,12 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     typestore = load_typestore(args.typestore, msg_dir=args.msg_dir)
     inputs = input_topics(args, config)
-    drives = [read_drive(p, typestore=typestore, inputs=inputs) for p in find_bags(args.bags)]
+    bags = find_bags(args.bags)
+    if len(bags) > 1 and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bags = tqdm(bags, unit='bag', desc='reading', leave=False)
+    drives = [read_drive(p, typestore=typestore, inputs=inputs) for p in bags]
     configured = tuple(config.params['imu.rotation'])
     ratio_c = float(config.params['steering.ratio'])
     reasons: list[str] = []
@@ -118,6 +126,18 @@ def run(args: argparse.Namespace) -> int:
     except NotIdentifiableError as exc:
         roll = None
         reasons.append(str(exc))
+    damping = None
+    if cornering is not None and cornering.scales:
+        try:
+            damping = estimate_roll_damping(
+                drives, cornering=cornering, vehicle=config.require_vehicle(),
+                tank=config.tank, rotation=rotation_matrix(*rotation),
+                suspension=roll.scale.value if roll is not None else 1.0)
+        except NotIdentifiableError as exc:
+            reasons.append(str(exc))
+    else:
+        reasons.append('roll damping not identifiable: it is fitted over the transients that '
+                       'give the cornering stiffnesses, and none did')
     try:
         lever = estimate_lever(drives, rotation=rotation_matrix(*rotation))
     except NotIdentifiableError as exc:
@@ -129,11 +149,12 @@ def run(args: argparse.Namespace) -> int:
         report = write_report(args.report, config=args.config, drives=drives,
                               configured=configured, mounting=mounting, steering=steering,
                               configured_ratio=ratio_c, cornering=cornering, roll=roll,
+                              damping=damping,
                               yaw=observer.yaw, rate_index=observer.rate_index,
                               lever=lever, configured_lever=lever_c,
                               reasons=reasons, kept=NOT_IDENTIFIED)
         print(f'wrote {report}')
-    if mounting is None and steering is None and roll is None \
+    if mounting is None and steering is None and roll is None and damping is None \
             and not (cornering and cornering.scales):
         print(f'tank-slosh calibrate: {"; ".join(reasons)}; nothing written', file=sys.stderr)
         return 2
@@ -200,6 +221,14 @@ def run(args: argparse.Namespace) -> int:
               f'95 % [{gain.low:.4g}, {gain.high:.4g}], the configured model\'s '
               f'{roll.model_gain:.4g}; {est.windows} steady windows; C.G. height as '
               f'configured)')
+    if damping is not None:
+        changes['axles.suspension_damping'] = (
+            [c * damping.value for c in config.params['axles.suspension_damping']],
+            f'calibrated from {", ".join(damping.drives)} (95 %: x[{damping.low:.3f}, '
+            f'{damping.high:.3f}] of the configured)')
+        print(f'suspension roll damping x{damping.value:.4f} 95 % [{damping.low:.4f}, '
+              f'{damping.high:.4f}] of the configured ({damping.windows} windows; the roll '
+              f'rate against the coupled model with its slosh)')
     if lever is not None:
         agrees = (lever.low > 0.0) == (lever_c > 0.0) or lever.low <= 0.0 <= lever.high
         print(f'imu lever arm x - x_0 {lever.value:+.2f} m, 95 % [{lever.low:+.2f}, '
