@@ -120,6 +120,22 @@ def test_cli_without_a_standstill_is_one_line_and_exit_2(tmp_path, capsys):
     assert len(err) == 1 and 'no standstill' in err[0] and not out.exists()
 
 
+def test_a_bag_that_cannot_be_read_is_one_line_and_the_others_are_used(tmp_path, capsys):
+    """As in replay: the truncated bag gets one error line, the good drives are calibrated,
+    NEW.yaml is written, and the exit status is 2."""
+    paths = _drives(tmp_path, TRUTH)
+    broken = tmp_path / 'broken.mcap'
+    broken.write_bytes(next(paths[0].glob('*.mcap')).read_bytes()[:5000])
+    out = tmp_path / 'new.yaml'
+    assert main(['calibrate', *map(str, paths), str(broken), '--config', str(CONFIG),
+                 '--out', str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f'{broken}: error: '), err
+    assert f'wrote {out} from 2 of 3 bags' in captured.out
+    assert np.allclose(load_config(out).params['imu.rotation'], TRUTH, atol=math.radians(0.5))
+
+
 @pytest.mark.skipif(not REAL.is_file(), reason='the shared recordings are not beside the repo')
 def test_the_real_recording_gives_roll_and_pitch_and_says_why_not_yaw(tmp_path, capsys):
     """The ROS 1 bag of a small robot: it stands still at the start and the end, but never

@@ -43,9 +43,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Calibrate; exit 0, or 2 with the reason when nothing could be identified."""
+    """Calibrate; the exit status: 0, or 2 for a bag that could not be read.
+
+    A bag that cannot be read gets one line and the others are used, as in ``replay``;
+    drives from which nothing can be identified give the reason, exit 2 and nothing written.
+    """
     from tank_slosh_ros.bag.reader import find_bags
-    from tank_slosh_ros.bag.typestore import load_typestore
+    from tank_slosh_ros.bag.typestore import BagError, load_typestore
     from tank_slosh_ros.calibrate import (
         NOT_IDENTIFIED,
         estimate_mounting,
@@ -78,7 +82,15 @@ def run(args: argparse.Namespace) -> int:
         from tqdm import tqdm
 
         bags = tqdm(bags, unit='bag', desc='reading', leave=False)
-    drives = [read_drive(p, typestore=typestore, inputs=inputs) for p in bags]
+    drives, bad = [], 0
+    for path in bags:
+        try:
+            drives.append(read_drive(path, typestore=typestore, inputs=inputs))
+        except BagError as exc:       # as replay: one line, the others still used
+            bad += 1
+            print(f'{path}: error: {exc}', file=sys.stderr, flush=True)
+    if not drives:
+        raise BagError('no drive could be read')
     configured = tuple(config.params['imu.rotation'])
     ratio_c = float(config.params['steering.ratio'])
     reasons: list[str] = []
@@ -241,5 +253,6 @@ def run(args: argparse.Namespace) -> int:
     for _, what in NOT_IDENTIFIED:
         print(f'not identified by this version, kept as configured: {what}')
     write_parameter_file(args.config, args.out, changes)
-    print(f'wrote {args.out}')
-    return 0
+    print(f'wrote {args.out}' + (f' from {len(drives)} of {len(drives) + bad} bags' if bad
+                                 else ''))
+    return 2 if bad else 0
