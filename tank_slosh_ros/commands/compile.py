@@ -4,8 +4,10 @@ The estimator's and the physics' kernels are ``numba.njit(cache=True)``: compile
 first call and kept in numba's cache (the package's ``__pycache__`` when writable, else a user
 cache directory such as ``~/.cache/numba``).  From a cold cache that first call costs 40-60 s,
 which would land on the monitor's first start after an install (issue 13).  ``make install``
-runs this command once; after a ``colcon build`` or a ``pip install`` run it as the user who
-will run the node (``ros2 run tank_slosh_ros tank-slosh compile`` or ``tank-slosh compile``).
+runs this command once; after a ``colcon build`` or a ``pip install`` run it once while the
+install is writable (``ros2 run tank_slosh_ros tank-slosh compile`` or ``tank-slosh compile``):
+a user to whom the install is read-only then gets the compiled kernels copied into their own
+cache on the first start (``numba_cache``).
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ DESCRIPTION = (
     "Compile the estimator's and the physics' numba kernels into numba's cache, so that the "
     "monitor's first start, replay and simulate load them instead of compiling for 40-60 s: "
     "a 1 s steady turn through the estimator of each shipped vehicle configuration, and a "
-    "2 s J-turn through the coupled simulation. Run once after installing, as the user who "
-    "runs the node (make install does).")
+    "2 s J-turn through the coupled simulation. Run once after installing, while the install "
+    "is writable (make install does); users to whom it is read-only get the compiled kernels "
+    "copied into their own cache on their first start.")
 
 CONFIGS = ('tank_semitrailer.yaml', 'paper_truck.yaml')
 """Shipped configurations warmed: an articulated and a rigid vehicle (their code paths

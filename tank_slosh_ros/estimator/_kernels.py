@@ -34,6 +34,7 @@ import math
 import numba
 import numpy as np
 
+from tank_slosh_ros import numba_cache
 from tank_slosh_ros.physics._kernels import (
     RP_N_LON,
     RP_N_Q,
@@ -68,6 +69,8 @@ __all__ = [
     'zoh_step',
 ]
 
+# A read-only install: its compiled kernels into the user's cache first (numba_cache).
+numba_cache.seed(__file__)
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 _jit_leaf = numba.njit(cache=True, fastmath=False, nogil=True, _nrt=False)
 """For the functions that allocate nothing and return no array: compiled without numba's

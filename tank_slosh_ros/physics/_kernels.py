@@ -36,6 +36,10 @@ import numba
 import numpy as np
 from scipy.integrate import RK45 as _RK45
 
+from tank_slosh_ros import numba_cache
+
+# A read-only install: its compiled kernels into the user's cache first (numba_cache).
+numba_cache.seed(__file__)
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 _jit_inline = numba.njit(cache=True, fastmath=False, nogil=True, inline='always')
 """For ``_mass_point``, called per mass point: inlined into its callers in numba's IR (eight
