@@ -111,6 +111,10 @@ def test_every_parameter_within_5_percent_and_inside_its_interval(calibrated):
     value, low, high = _numbers(line('suspension roll damping'))
     assert value == pytest.approx(1.0, rel=0.05) and low <= 1.0 <= high, printed
     assert 'not identified by this version, kept as configured: C.G. height' in printed
+    report = out.parent / 'report'
+    for png in ('mounting.png', 'yaw.png', 'roll.png'):
+        assert (report / png).stat().st_size > 10_000, png
+        assert f']({png})' in (report / 'report.md').read_text()
     new, configured = load_config(out), load_config(CONFIG)
     assert new.params['steering.ratio'] == pytest.approx(STEERING, rel=0.05)
     for key, truth in (('axles.cornering_stiffness', CORNERING),

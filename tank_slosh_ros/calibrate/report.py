@@ -32,14 +32,16 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                  roll: RollEstimate | None, damping: Estimate | None,
                  lever: Estimate | None, configured_lever: float,
                  reasons: Sequence[str], kept: Sequence[tuple[str, str]]) -> Path:
-    """``folder/report.md``, ``folder/mounting.png`` and ``folder/yaw.png``; the report's path.
+    """``folder/report.md`` and its plots; the report's path.
 
     ``mounting.png``: for the drive with the most samples, the specific force in ``base_link``
     by the configured and by the calibrated mounting against what the odometry says it must be
     (``f_x = du/dt``, ``f_y = 0``, ``f_z = g`` on a straight level road).  ``yaw.png`` (with
     cornering stiffnesses identified): the measured yaw rate of the window with the largest,
     against the yaw plane (``yaw``, IMU unit's rate ``rate_index``) with the configured and
-    with the calibrated stiffnesses.  SI units.
+    with the calibrated stiffnesses.  ``roll.png`` (with the roll stiffness identified): the
+    steady windows' body roll against ``a_y`` and the model's gain before and after.  SI
+    units.
     """
     import matplotlib
 
@@ -117,7 +119,9 @@ def write_report(folder: Path, *, config: Path, drives: Sequence[DriveSignals],
                       f'({a:.2f}, {p:.4f})' for a, p in zip(roll.lateral, roll.roll,
                                                              strict=True))
                   + f'; intercept {roll.offset:+.4f} rad. The C.G. height is taken as '
-                  'configured: a steady turn cannot tell it from the roll stiffness.']
+                  'configured: a steady turn cannot tell it from the roll stiffness.', '',
+                  '![body roll against lateral acceleration](roll.png)']
+        _plot_roll(folder / 'roll.png', roll, plt)
     if damping is not None:
         lines += ['', '## Suspension roll damping (`axles.suspension_damping`, one factor)', '',
                   f'Factor {damping.value:.4f}, 95 % [{damping.low:.4f}, {damping.high:.4f}], '
@@ -182,7 +186,30 @@ def _plot_yaw(path: Path, cornering: CorneringEstimate, yaw: YawPlane, rate_inde
     ax.set_ylabel('yaw rate [rad/s]')
     ax.set_title(f'{window.drive}: yaw rate against the yaw-plane model', fontsize=9)
     ax.grid(True, lw=0.3)
-    ax.legend(loc='upper right', fontsize=7)
+    ax.legend(loc='best', fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, format='png', metadata={'Software': None})
+    plt.close(fig)
+
+
+def _plot_roll(path: Path, roll: RollEstimate, plt: object) -> None:
+    """The steady windows' body roll against ``a_y``, and the model's gain before and after.
+
+    The calibrated model's gain is the measured one, by construction.
+    """
+    import numpy as np
+
+    a, phi = np.array(roll.lateral), np.array(roll.roll)
+    x = np.linspace(min(0.0, float(a.min())), 1.1 * float(a.max()), 50)
+    fig, ax = plt.subplots(figsize=(6.0, 4.0), dpi=100)
+    ax.plot(a, phi, 'ko', ms=4, label='steady windows: asin((f_y - u r)/g)')
+    ax.plot(x, roll.offset + roll.model_gain * x, ls=':', lw=1.0, label='model, configured')
+    ax.plot(x, roll.offset + roll.gain.value * x, lw=1.0,
+            label=f'model, calibrated (suspension x{roll.scale.value:.3f})')
+    ax.set_xlabel('a_y = u r [m/s²]')
+    ax.set_ylabel('body roll [rad]')
+    ax.grid(True, lw=0.3)
+    ax.legend(loc='upper left', fontsize=7)
     fig.tight_layout()
     fig.savefig(path, format='png', metadata={'Software': None})
     plt.close(fig)
