@@ -241,6 +241,34 @@ def test_steering_of_a_truck_the_model_is_not(tmp_path):
     assert est.ratio.windows == 2 and est.speeds == pytest.approx((10.0, 18.0), abs=0.1)
 
 
+def test_a_kinematic_truck_gets_its_steering_and_no_invented_tyres_or_roll(tmp_path, capsys):
+    """The kinematic truck above (no tyre slip, no body roll: rosbags alone) through the
+    command: the steering ratio is written; the cornering stiffnesses, the roll stiffness and
+    the damping, which such a truck does not have, are each reported as not identifiable and
+    left as configured."""
+    from independent_drives import steady_turn
+
+    paths = []
+    for speed in (10.0, 18.0):
+        paths.append(tmp_path / f'kin_{speed:g}')
+        write_drive(paths[-1], speed=speed, steer_gain=1.3, duration=30.0, rate=100.0,
+                    x_imu=0.0, profile=lambda t: steady_turn(t, start=3.0, hold=15.0,
+                                                             level=1.5))
+    out = tmp_path / 'new.yaml'
+    assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out',
+                 str(out)]) == 0
+    printed = capsys.readouterr().out
+    for axles in ('steered', 'unsteered', 'trailer'):
+        assert f'cornering stiffness of the {axles} axles not identifiable' in printed
+    assert 'kept as configured: roll stiffness not identifiable' in printed
+    assert 'kept as configured: roll damping not identifiable' in printed
+    new, old = load_config(out).params, load_config(CONFIG).params
+    assert new['steering.ratio'] != old['steering.ratio']
+    for key in ('axles.cornering_stiffness', 'axles.suspension_stiffness',
+                'axles.suspension_damping'):
+        assert new[key] == old[key], key
+
+
 # -- lever arm ---------------------------------------------------------------------------
 @pytest.mark.parametrize('x_imu, x_zero', [(-7.85, -10.5), (0.0, -4.0), (-12.0, -10.5)])
 def test_the_lever_arm_of_a_kinematic_truck(tmp_path, x_imu, x_zero):

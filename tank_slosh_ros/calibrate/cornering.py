@@ -342,7 +342,10 @@ def estimate_cornering(drives: Sequence[DriveSignals], *, yaw: YawPlane, rate_in
     scales, lost = {}, {}
     for i, name in enumerate(names):
         est = estimate(i)
-        if not est.half_width <= MAX_RELATIVE_WIDTH * est.value:
+        if not SCALE_RANGE[0] * 1.01 < est.value < SCALE_RANGE[1] / 1.01:
+            lost[name] = (f'cornering stiffness of the {name} axles not identifiable: the fit '
+                          f'ran to the end of its range ({est.value:.3g} x configured)')
+        elif not est.half_width <= MAX_RELATIVE_WIDTH * est.value:
             lost[name] = (f'cornering stiffness of the {name} axles not identifiable: 95 % '
                           f'interval [{est.low:.3g}, {est.high:.3g}] x configured is wider '
                           f'than ±{MAX_RELATIVE_WIDTH:.0%}')

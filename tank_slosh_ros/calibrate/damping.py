@@ -163,7 +163,7 @@ def estimate_roll_damping(drives: Sequence[DriveSignals], *, cornering: Cornerin
     used = tuple(sorted({w.drive for w in windows}))
     est = Estimate(value, math.exp(fit_x - half), math.exp(fit_x + half), len(windows), used)
     if not est.half_width <= MAX_RELATIVE_WIDTH * value or not \
-            SCALE_RANGE[0] < value < SCALE_RANGE[1]:
+            SCALE_RANGE[0] * 1.01 < value < SCALE_RANGE[1] / 1.01:
         raise NotIdentifiableError(
             f'roll damping not identifiable: 95 % interval [{est.low:.3g}, {est.high:.3g}] x '
             f'configured is wider than ±{MAX_RELATIVE_WIDTH:.0%}')
