@@ -132,8 +132,16 @@ def run(args: argparse.Namespace) -> int:
         ConfigError: If the parameters do not describe a valid vehicle (exit status 2).
 
     """
+    import contextlib
+    import faulthandler
+
     from tank_slosh_ros.config import shipped_config
 
+    # A crash in compiled code (rare: once in ~150 signalled shutdowns during rebuilds, cause
+    # not found) then prints every thread's Python stack to stderr, for the log; not where
+    # stderr is no file (a caller's capture).
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        faulthandler.enable()
     files = _params_files(args)
     for path in files:
         check_parameter_file(path)
