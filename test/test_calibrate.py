@@ -211,22 +211,29 @@ def test_steering_ratio_recovered_within_5_percent(steady_turns, tmp_path, capsy
     assert low <= 1.15 <= high, line
 
 
+def _kinematic_turns(folder: Path) -> list[Path]:
+    """Steady turns of a kinematic truck (no tyre slip, wheelbase 5 m, steering 1.3 times the
+    kinematic angle, 1.5 m/s²) at 10 and 18 m/s, written with rosbags alone."""
+    from independent_drives import steady_turn
+
+    paths = []
+    for speed in (10.0, 18.0):
+        paths.append(folder / f'kin_{speed:g}')
+        write_drive(paths[-1], speed=speed, steer_gain=1.3, duration=30.0, rate=100.0,
+                    x_imu=0.0, profile=lambda t: steady_turn(t, start=3.0, hold=15.0,
+                                                             level=1.5))
+    return paths
+
+
 def test_steering_of_a_truck_the_model_is_not(tmp_path):
     """A kinematic truck (no tyre slip, wheelbase 5 m, its steering 1.3 times the kinematic
     angle) in steady turns at 10 and 18 m/s, written with rosbags alone: with the calibrated
     ratio, the configured model's steady yaw rate per topic angle is the measured one within
     5 % at both speeds (it was 1.3 x 5 m / 3.9 m = 1.67 times too high before)."""
-    from independent_drives import steady_turn
-
     from tank_slosh_ros.calibrate import estimate_steering, model_steady_gain
     from tank_slosh_ros.estimator import Estimator
 
-    paths = []
-    for speed in (10.0, 18.0):
-        paths.append(tmp_path / f'kin_{speed:g}')
-        write_drive(paths[-1], speed=speed, steer_gain=1.3, duration=30.0, rate=100.0,
-                    x_imu=0.0, profile=lambda t: steady_turn(t, start=3.0, hold=15.0,
-                                                             level=1.5))
+    paths = _kinematic_turns(tmp_path)
     drives = _read(paths)
     observer = Estimator(load_config(CONFIG)).observer
     gain = lambda u: observer.linear(u)[4][0]    # noqa: E731  (rad/s per rad)
@@ -246,14 +253,7 @@ def test_a_kinematic_truck_gets_its_steering_and_no_invented_tyres_or_roll(tmp_p
     command: the steering ratio is written; the cornering stiffnesses, the roll stiffness and
     the damping, which such a truck does not have, are each reported as not identifiable and
     left as configured."""
-    from independent_drives import steady_turn
-
-    paths = []
-    for speed in (10.0, 18.0):
-        paths.append(tmp_path / f'kin_{speed:g}')
-        write_drive(paths[-1], speed=speed, steer_gain=1.3, duration=30.0, rate=100.0,
-                    x_imu=0.0, profile=lambda t: steady_turn(t, start=3.0, hold=15.0,
-                                                             level=1.5))
+    paths = _kinematic_turns(tmp_path)
     out = tmp_path / 'new.yaml'
     assert main(['calibrate', *map(str, paths), '--config', str(CONFIG), '--out',
                  str(out)]) == 0

@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 HELP = ('identify the IMU mounting, the steering ratio, the axle cornering stiffnesses and '
-        'the suspension roll stiffness from recorded drives, into a calibrated parameter file')
+        'the suspension roll stiffness and damping from recorded drives, into a calibrated '
+        'parameter file')
 DESCRIPTION = (
     'Read the drives (ROS 2 or ROS 1 bags, with the topics and types options of replay) and '
     'identify the IMU mounting imu.rotation (roll and pitch from gravity at standstill, yaw '
@@ -101,10 +102,11 @@ def run(args: argparse.Namespace) -> int:
         mounting = None
         reasons.append(str(exc))
     rotation = mounting.rotation(configured[2]) if mounting is not None else configured
+    mount = rotation_matrix(*rotation)
     observer = Estimator(config).observer
     try:
         steering = estimate_steering(
-            drives, rotation=rotation_matrix(*rotation), configured_ratio=ratio_c,
+            drives, rotation=mount, configured_ratio=ratio_c,
             model=model_steady_gain(lambda u: observer.linear(u)[4][0]))
     except NotIdentifiableError as exc:
         steering = None
@@ -116,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         cornering = estimate_cornering(
             drives, yaw=observer.yaw, rate_index=observer.rate_index,
-            rotation=rotation_matrix(*rotation), steer_scale=ratio_c / ratio_used)
+            rotation=mount, steer_scale=ratio_c / ratio_used)
         reasons += list(cornering.not_identified.values())
     except NotIdentifiableError as exc:
         cornering = None
@@ -133,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             ratio, ratio_from = joint, (f'the transients, {g.windows} windows, beside the '
                                         f'cornering stiffnesses')
     try:
-        roll = estimate_roll_stiffness(drives, rotation=rotation_matrix(*rotation),
+        roll = estimate_roll_stiffness(drives, rotation=mount,
                                        vehicle=config.require_vehicle(), tank=config.tank)
     except NotIdentifiableError as exc:
         roll = None
@@ -143,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             damping = estimate_roll_damping(
                 drives, cornering=cornering, vehicle=config.require_vehicle(),
-                tank=config.tank, rotation=rotation_matrix(*rotation),
+                tank=config.tank, rotation=mount,
                 suspension=roll.scale.value if roll is not None else 1.0)
         except NotIdentifiableError as exc:
             reasons.append(str(exc))
@@ -151,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         reasons.append('roll damping not identifiable: it is fitted over the transients that '
                        'give the cornering stiffnesses, and none did')
     try:
-        lever = estimate_lever(drives, rotation=rotation_matrix(*rotation))
+        lever = estimate_lever(drives, rotation=mount)
     except NotIdentifiableError as exc:
         lever = None
         reasons.append(str(exc))
