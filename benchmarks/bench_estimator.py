@@ -28,6 +28,7 @@ import numpy as np
 from benchmarks._table import Row
 from tank_slosh_ros.config import load_config, shipped_config
 from tank_slosh_ros.estimator import Estimator, ImuSample, _kernels
+from tank_slosh_ros.estimator.block import ImuBlock
 from tank_slosh_ros.estimator.liquid import LiquidModel
 from tank_slosh_ros.physics.sections import G0
 
@@ -86,12 +87,26 @@ def _feed(est, stream, rate, steering):
         est.update_imu(s)
 
 
-def _estimator(cfg, rate, *, steering, step=None):
+def _feed_block(est, stream, rate, steering):
+    """The same inputs as ``_feed`` as one ``ImuBlock`` (its making counted, as in replay)."""
+    every = max(1, int(rate / 50.0))
+    block = ImuBlock()
+    for i, (t, s) in enumerate(stream):
+        if steering and i % every == 0:
+            est.update_steering(t, 0.02 * math.sin(2.0 * math.pi * 0.3 * t))
+            est.update_speed(t, 18.0)
+        block.add(s, est.held_inputs())
+    est.update_imu_block(block)
+
+
+def _estimator(cfg, rate, *, steering, step=None, block=False):
     """``(samples/s, predictions, CPU s)`` of one estimator on a ``DURATION`` s stream.
 
     The best of ``REPEAT`` runs (the estimator reset in between): on a shared machine the
-    least CPU time is the one least disturbed by the others.
+    least CPU time is the one least disturbed by the others.  ``block``: the stream through
+    ``Estimator.update_imu_block`` (the replay's path) rather than ``update_imu``.
     """
+    feed = _feed_block if block else _feed
     est = Estimator(cfg)
     if step is not None:  # the baseline: the prediction at a fixed RK4 step
         est.predictor.step = step
@@ -99,14 +114,14 @@ def _estimator(cfg, rate, *, steering, step=None):
     warm = round(2.0 * rate)
     samples = [(t, ImuSample(t, 'imu_link', (0.0, 0.0, 0.0, 1.0), COV, w, f))
                for t, f, w in _inputs(n + warm, rate)]
-    _feed(est, samples[:warm], rate, steering)
+    feed(est, samples[:warm], rate, steering)
     time.sleep(_SETTLE)
     best, count = math.inf, 0
     for _ in range(REPEAT):
         est.reset()  # a fresh state; the measured stream continues the time line
         before = est.health()['model']['predictions']
         start = time.process_time()
-        _feed(est, samples[warm:], rate, steering)
+        feed(est, samples[warm:], rate, steering)
         cpu = time.process_time() - start
         if cpu < best:
             best, count = cpu, est.health()['model']['predictions'] - before
@@ -140,6 +155,23 @@ def main():
         rows.append(Row('estimator', f'one prediction (3 s horizon), {rate:.0f} Hz IMU',
                         f'{per_prediction * 1e3:.3f} ms',
                         f'budget {budget * 1e3:.3f} ms for 20,000 samples/s'))
+        if rate != 200.0:
+            continue
+        # the replay's block path against the per-sample one above (issue 15)
+        b_only, _, b_cpu_only = _estimator(cfg, rate, steering=False, block=True)
+        b_sps, b_count, b_cpu = _estimator(cfg, rate, steering=True, block=True)
+        # what the predictions alone cost: the ceiling of any path that makes them
+        ceiling = n / max(b_cpu - b_cpu_only, 1e-9) if b_count else math.inf
+        print(f'{rate:.0f} Hz IMU, block: IMU only {b_only:,.0f} samples/s '
+              f'({b_only / only:.2f}x per-sample); with prediction {b_sps:,.0f} samples/s '
+              f'({b_sps / sps:.2f}x; {b_count} predictions, which alone allow '
+              f'{ceiling:,.0f} samples/s)')
+        rows.append(Row('estimator', f'block, IMU samples/s, {rate:.0f} Hz IMU, IMU only',
+                        f'{b_only:,.0f}', f'per-sample {only:,.0f} ({b_only / only:.2f}x)'))
+        rows.append(Row('estimator', f'block, IMU samples/s, {rate:.0f} Hz IMU, prediction '
+                        f'10 Hz', f'{b_sps:,.0f}',
+                        f'per-sample {sps:,.0f} ({b_sps / sps:.2f}x); target 200,000; the '
+                        f'predictions alone allow {ceiling:,.0f}'))
     return rows
 
 

@@ -20,11 +20,14 @@
    the ``--jobs 2`` CPU time is the wall time two otherwise idle cores would give.
 """
 
+import math
 import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from benchmarks._table import Row
 from tank_slosh_ros.bag.fleet import Job, run_jobs
@@ -34,7 +37,7 @@ from tank_slosh_ros.bag.synth import write_synthetic_bag
 from tank_slosh_ros.bag.topics import InputTopics
 from tank_slosh_ros.bag.typestore import load_typestore
 from tank_slosh_ros.config import load_config, shipped_config
-from tank_slosh_ros.estimator import EstimatorOutput, Level
+from tank_slosh_ros.estimator.block import BlockResult
 
 DRIVE = {'manoeuvre': 'steady_turn', 'overrides': {'duration': 30.0, 'radius': 100.0}}
 BATCH = {'manoeuvre': 'j_turn', 'overrides': {'duration': 30.0, 'angle': 0.02}}
@@ -56,12 +59,15 @@ class _Constant:
     def __init__(self, n_fills: int) -> None:
         self._fills = (0.5,) * n_fills
 
-    def update_imu(self, sample):
-        return EstimatorOutput(stamp=sample.stamp, force=(0.0, 1.0, -2.0),
-                               moment=(3.0, 0.0, 0.0), ltr=0.1, ttr=float('inf'),
-                               predicted_peak_ltr=0.2, roll=0.01, lateral_acceleration=1.0,
-                               level=Level.OK, level_changed=False, reason='', imu_only=False,
-                               fills=self._fills, liquid_cg=(), free_surface_angle=())
+    def held_inputs(self):
+        return ()
+
+    def update_imu_block(self, block):
+        n = len(block)
+        rows = np.tile([0.1, math.inf, 0.2, 0.01, 1.0, 0.0, 1.0, -2.0, 3.0, 0.0, 0.0, 0.0, 0.0],
+                       (n, 1))
+        return BlockResult(rows=rows, accepted=np.ones(n, dtype=bool), fills=self._fills,
+                           changes=[], last=None)
 
     def update_steering(self, stamp, road_wheel_angle):
         pass

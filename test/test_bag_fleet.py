@@ -99,16 +99,16 @@ def test_a_warm_process_replays_as_a_fresh_one(bags, tmp_path):
 
 
 def test_warm_builds_once_per_configuration_content(tmp_path, monkeypatch):
-    import tank_slosh_ros.estimator as estimator
+    from tank_slosh_ros.estimator import Estimator, warm_up
 
     built = []
 
-    class Counting(estimator.Estimator):
+    class Counting(Estimator):
         def __init__(self, config):
             built.append(config.path.name)
             super().__init__(config)
 
-    monkeypatch.setattr(estimator, 'Estimator', Counting)
+    monkeypatch.setattr(warm_up, 'Estimator', Counting)
     monkeypatch.setattr(fleet, '_WARM', set())
     a, b, c = (tmp_path / n for n in ('a.yaml', 'b.yaml', 'c.yaml'))
     a.write_text(CONFIG.read_text())

@@ -320,8 +320,10 @@ def test_issue12_a_bag_with_frozen_imu_stamps_is_no_result(tmp_path, capsys):
 
 def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, monkeypatch):
     """Self-check at the replay: a drive in which the estimator's state went non-finite (here
-    made so at the 200th sample, as a defect in a kernel would) fails with one line and a
-    non-zero status, and its summary.json says why, instead of a result that looks fine."""
+    made so at the 20th sample that goes through ``update_imu`` itself, the ~200th of the
+    drive: the replay's block path takes the others, and this one's prediction is due; as a
+    defect in a kernel would) fails with one line and a non-zero status, and its summary.json
+    says why, instead of a result that looks fine."""
     import json
 
     from tank_slosh_ros.cli import main
@@ -333,7 +335,7 @@ def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, mon
 
     def poisoned(self, sample):
         calls[0] += 1
-        if calls[0] == 200:
+        if calls[0] == 20:
             self._st[:] = math.nan
         return update(self, sample)
 

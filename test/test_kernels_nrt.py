@@ -1,7 +1,8 @@
 """The private numba option ``_nrt=False`` of the leaf kernels, checked as numba compiles them.
 
-``physics._kernels._jit_leaf`` and ``estimator._kernels._jit_leaf`` compile without numba's
-reference counting (numba's private flag ``_nrt``, numba >= 0.60 and < 0.69 in setup.py).  That
+``physics._kernels._jit_leaf``, ``estimator._kernels._jit_leaf`` and
+``estimator._block._jit_leaf`` compile without numba's reference counting (numba's private flag
+``_nrt``, numba >= 0.60 and < 0.69 in setup.py).  That
 is sound only for a function that allocates nothing (numba refuses to compile an allocation
 then) and returns no array (the caller would own a reference it was never given; nothing
 would refuse that).  This test compiles every kernel afresh (an empty ``NUMBA_CACHE_DIR``, so
@@ -31,20 +32,22 @@ _SCRIPT = textwrap.dedent('''
     from numba.core import types
     from numba.core.registry import CPUDispatcher
     from tank_slosh_ros.config import load_config
+    from tank_slosh_ros.estimator import _block as eb
     from tank_slosh_ros.estimator import _kernels as ek
     from tank_slosh_ros.physics import _kernels as pk
     from tank_slosh_ros.physics import manoeuvres
     from tank_slosh_ros.physics.simulate import simulate
-    from tank_slosh_ros.estimator.warm_up import warm_up_estimator
+    from tank_slosh_ros.estimator.warm_up import warm_up_block, warm_up_estimator
 
     config = load_config('config/tank_semitrailer.yaml')
     warm_up_estimator(config)
+    warm_up_block(config)
     from tank_slosh_ros.estimator.frames import Mounting
     Mounting((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)).roll_pitch((0.0, 0.0, 0.0, 1.0))
     simulate(config.require_vehicle(), config.tank, manoeuvres.j_turn(speed=15.0, angle=0.02,
              duration=1.0))
     dispatchers = list({id(d): (f'{d.py_func.__module__}.{d.py_func.__name__}', d)
-                        for m in (ek, pk) for d in vars(m).values()
+                        for m in (eb, ek, pk) for d in vars(m).values()
                         if isinstance(d, CPUDispatcher)}.values())
     leaf = {id(d.py_func): name for name, d in dispatchers
             if d.targetoptions.get('_nrt') is False}

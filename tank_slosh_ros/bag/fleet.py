@@ -56,8 +56,6 @@ _LEVEL_RANK = {'ERROR': 2, 'WARN': 1, 'OK': 0, 'STALE': 0}
 _WARM: set[str] = set()
 """Configuration contents (sha256) this process has built an ``Estimator`` of."""
 
-_WARM_SAMPLES = 20
-"""IMU samples (200 Hz, at rest, with speed and steering) fed to the warm-up estimator."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +102,7 @@ def warm(config_paths: Sequence[str]) -> None:
     from tank_slosh_ros.bag import mcap_chunks, outputs, validate  # noqa: F401  (likewise)
     from tank_slosh_ros.bag.typestore import shared_typestore
     from tank_slosh_ros.config import load_config
-    from tank_slosh_ros.estimator import Estimator, ImuSample
+    from tank_slosh_ros.estimator.warm_up import warm_up_block
 
     shared_typestore()
 
@@ -113,17 +111,7 @@ def warm(config_paths: Sequence[str]) -> None:
         if key is None or key in _WARM:
             continue
         try:
-            config = load_config(path)
-            estimator = Estimator(config)
-            frame = config.settings.imu.frame_id
-            for k in range(_WARM_SAMPLES):
-                stamp = 0.005 * k
-                estimator.update_speed(stamp, 20.0)
-                estimator.update_steering(stamp, 0.01)
-                estimator.update_imu(ImuSample(
-                    stamp=stamp, frame_id=frame, orientation=(0.0, 0.0, 0.0, 1.0),
-                    orientation_covariance=(-1.0,) + (0.0,) * 8,
-                    angular_velocity=(0.0, 0.0, 0.0), linear_acceleration=(0.0, 0.0, 9.81)))
+            warm_up_block(load_config(path))
         except Exception:  # the job meets the same failure and reports it
             continue
         _WARM.add(key)

@@ -165,13 +165,22 @@ def _collection_paused() -> Iterator[None]:
 def _run(estimator: Any, config: Config, bag: InputBag, *,
          on_status: Callable[[Any, int, int], None] | None,
          copy: Copy | None, progress: bool) -> ReplayResult:
-    """``run_estimator``'s loop, with the estimator made."""
+    """``run_estimator``'s loop, with the estimator made.
+
+    The IMU samples between two fill changes go to the estimator as one block
+    (``Estimator.update_imu_block``), each with the steering and speed held when it came and
+    the status ticks before it; a fill change, and the end, apply the ticks after the last
+    sample themselves.
+    """
+    from tank_slosh_ros.estimator.block import ImuBlock
+    from tank_slosh_ros.estimator.types import Level
+
     events, bad = bag.events(copy)
     period = 1.0 / float(config.params.get('node.status_rate', 10.0))
-    rows: list[tuple] = []
-    stamps: list[int] = []
-    logs: list[int] = []
-    fills: list[tuple[float, ...]] = []
+    tables: list[np.ndarray] = []
+    stamps: list[np.ndarray] = []
+    logs: list[np.ndarray] = []
+    fills: list[tuple[tuple[float, ...], int]] = []
     changes: list[tuple[float, int, str]] = []
     counts = {'imu': 0, 'steering': 0, 'speed': 0, 'fill': 0, 'imu_rejected': 0}
     errors: dict[str, str] = {}
@@ -179,6 +188,37 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
         counts[f'{role}_unusable'] = n
     names = {FILL: 'fill', STEERING: 'steering', SPEED: 'speed', IMU: 'imu'}
     next_tick: float | None = None   # the status clock's next tick, s of stamp time
+    ticks: list[float] = []          # ticks due before the next IMU sample, s
+    block, block_events = ImuBlock(), []
+
+    def status(out: Any, log_ns: int, stamp_ns: int) -> None:
+        changes.append((out.stamp, int(out.level), out.reason))
+        if on_status is not None:
+            on_status(out, log_ns, stamp_ns)
+
+    def flush() -> None:
+        nonlocal block, block_events
+        if len(block):
+            result = estimator.update_imu_block(block)
+            for k, out in result.changes:
+                if out.level == Level.STALE:
+                    tick_ns = round(out.stamp * 1e9)    # a STALE change at a tick
+                    status(out, tick_ns, tick_ns)
+                else:
+                    status(out, block_events[k].log_ns, block_events[k].stamp_ns)
+            keep = result.accepted
+            tables.append(result.rows[keep])
+            stamps.append(np.array([e.stamp_ns for e in block_events], dtype=np.int64)[keep])
+            logs.append(np.array([e.log_ns for e in block_events], dtype=np.int64)[keep])
+            fills.append((result.fills, int(keep.sum())))
+            counts['imu_rejected'] += len(block) - int(keep.sum())
+        block, block_events = ImuBlock(), []
+        for now in ticks:
+            stale = estimator.check_stale(now)
+            if stale is not None:
+                status(stale, round(now * 1e9), round(now * 1e9))
+        ticks.clear()
+
     iterator: Any = events
     if progress:
         from tqdm import tqdm
@@ -187,59 +227,42 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
     for event in iterator:
         stamp = event.stamp
         if next_tick is not None and stamp >= next_tick:
-            ticks = min(int((stamp - next_tick) / period) + 1, MAX_STALE_TICKS)
-            for k in range(ticks):
-                now = next_tick + k * period
-                stale = estimator.check_stale(now)
-                if stale is not None:
-                    changes.append((stale.stamp, int(stale.level), stale.reason))
-                    if on_status is not None:
-                        on_status(stale, round(now * 1e9), round(now * 1e9))
+            count = min(int((stamp - next_tick) / period) + 1, MAX_STALE_TICKS)
+            ticks.extend(next_tick + k * period for k in range(count))
         if next_tick is None or stamp >= next_tick:
             next_tick = (math.floor(stamp / period) + 1) * period
         kind = event.kind
         counts[names[kind]] += 1
+        if kind == IMU:
+            block.add(event.value, estimator.held_inputs(), ticks)
+            block_events.append(event)
+            ticks.clear()
+            continue
+        if kind == FILL:
+            flush()
         try:
-            if kind == IMU:
-                out = estimator.update_imu(event.value)
-            elif kind == STEERING:
+            if kind == STEERING:
                 estimator.update_steering(stamp, event.value)
-                continue
             elif kind == SPEED:
                 estimator.update_speed(stamp, event.value)
-                continue
             else:
                 estimator.update_fill(stamp, event.value)
-                continue
         except (TankSloshError, ValueError) as exc:
             # The estimator refuses an input it cannot use (the node logs and goes on).
             key = f'{names[kind]}_unusable'
             counts[key] += 1
             errors.setdefault(names[kind], f'at {stamp:.3f} s: {exc}')
-            continue
-        if out is None:
-            counts['imu_rejected'] += 1
-            continue
-        f, m = out.force, out.moment
-        rows.append((out.ltr, out.ttr, out.predicted_peak_ltr, out.roll,
-                     out.lateral_acceleration, f[0], f[1], f[2], m[0], m[1], m[2],
-                     int(out.level), float(out.imu_only)))
-        stamps.append(event.stamp_ns)
-        logs.append(event.log_ns)
-        fills.append(out.fills)
-        if out.level_changed:
-            changes.append((out.stamp, int(out.level), out.reason))
-            if on_status is not None:
-                on_status(out, event.log_ns, event.stamp_ns)
+    flush()
     health = estimator.health()
-    if not rows:
+    n_rows = sum(len(t) for t in tables)
+    if not n_rows:
         why = health.get('imu', {}).get('message', '') or 'no reason given'
         raise NoEstimatesError(f'the estimator accepted none of the {counts["imu"]} IMU samples '
                                f'({why})', counts=counts, health=health)
-    if len(rows) < max(_MIN_ESTIMATES, _MIN_ACCEPTED * counts['imu']):
+    if n_rows < max(_MIN_ESTIMATES, _MIN_ACCEPTED * counts['imu']):
         rejected = health.get('imu', {}).get('rejected', {})
         why = ', '.join(f'{k} {v}' for k, v in sorted(rejected.items())) or 'no reason given'
-        raise NoEstimatesError(f'the estimator accepted only {len(rows)} of the {counts["imu"]} '
+        raise NoEstimatesError(f'the estimator accepted only {n_rows} of the {counts["imu"]} '
                                f'IMU samples (refused: {why}): too little to be a result',
                                counts=counts, health=health)
     restarts = health.get('imu', {}).get('rejected', {}).get('non_finite_state', 0)
@@ -247,24 +270,25 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
         raise NoEstimatesError(f'the estimator\'s state went non-finite {restarts} times in '
                                f'the drive (restarted each time): not a result to trust',
                                counts=counts, health=health)
-    ns = np.array(stamps, dtype=np.int64)
+    ns = np.concatenate(stamps)
     return ReplayResult(name=bag_name(bag.path), source=str(bag.path),
-                        table=_columns(ns, rows, fills), changes=changes, counts=counts,
-                        missing=list(bag.missing), health=health, errors=errors, ros1=bag.ros1,
-                        stamp_ns=ns, log_ns=np.array(logs, dtype=np.int64))
+                        table=_columns(ns, np.concatenate(tables), fills), changes=changes,
+                        counts=counts, missing=list(bag.missing), health=health, errors=errors,
+                        ros1=bag.ros1, stamp_ns=ns, log_ns=np.concatenate(logs))
 
 
-def _columns(ns: np.ndarray, rows: list[tuple], fills: list[tuple[float, ...]]
+def _columns(ns: np.ndarray, data: np.ndarray, fills: list[tuple[tuple[float, ...], int]]
              ) -> dict[str, np.ndarray]:
+    """The table: ``data`` ``(rows, COLUMNS[2:])``; ``fills`` as ``(fills, rows)`` runs."""
     # t from the exact stamps in ns, without float loss.
-    data = np.array(rows, dtype=float).reshape(len(rows), len(COLUMNS) - 2)
     out = {'stamp': ns * 1e-9, 't': (ns - (ns[0] if len(ns) else 0)) * 1e-9}
     out.update((name, data[:, k]) for k, name in enumerate(COLUMNS[2:]))
     for name in _INTEGER_COLUMNS:            # written as 0, 1, 2 rather than 0.0, 1.0, 2.0
         out[name] = out[name].astype(np.int64)
-    width = max((len(f) for f in fills), default=0)
+    width = max((len(f) for f, _ in fills), default=0)
     for i in range(width):
-        out[f'fill_{i}'] = np.array([f[i] if i < len(f) else math.nan for f in fills])
+        out[f'fill_{i}'] = np.concatenate([np.full(n, f[i] if i < len(f) else math.nan)
+                                           for f, n in fills])
     return out
 
 

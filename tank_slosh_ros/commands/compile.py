@@ -21,7 +21,8 @@ HELP = 'compile every numba kernel into its cache (once after installing)'
 DESCRIPTION = (
     "Compile the estimator's and the physics' numba kernels into numba's cache, so that the "
     "monitor's first start, replay and simulate load them instead of compiling for 40-60 s: "
-    "a 1 s steady turn through the estimator of each shipped vehicle configuration, and a "
+    "a 1 s steady turn through the estimator of each shipped vehicle configuration (sample by "
+    "sample as the monitor runs it, and as one block as replay does), and a "
     "2 s J-turn through the coupled simulation. Run once after installing, while the install "
     "is writable (make install does); users to whom it is read-only get the compiled kernels "
     "copied into their own cache on their first start.")
@@ -38,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compile (or load) every kernel; print what took how long; exit status 0."""
     from tank_slosh_ros.config import load_config, shipped_config
-    from tank_slosh_ros.estimator.warm_up import warm_up_estimator
+    from tank_slosh_ros.estimator.warm_up import warm_up_block, warm_up_estimator
     from tank_slosh_ros.physics import manoeuvres
     from tank_slosh_ros.physics.simulate import simulate
 
@@ -47,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         config = load_config(shipped_config(name))
         warm_up_estimator(config)
+        warm_up_block(config)
         simulate(config.require_vehicle(), config.tank,
                  manoeuvres.j_turn(speed=15.0, angle=0.02, start=0.5, duration=2.0))
         print(f'{name}: estimator and simulation kernels ready in '

@@ -52,6 +52,7 @@ __all__ = [
     'derivatives',
     'gain_update',
     'gravity_angles',
+    'gravity_check',
     'imu_step',
     'kalman_step',
     'load_transfer',
@@ -472,6 +473,33 @@ ACCEPTED, BAD_ORIENTATION, GRAVITY_RECOVERED = 1, 2, 4
 """``imu_step``'s flags."""
 
 
+@_jit_leaf
+def gravity_check(cp, inp, st):
+    """Whether ``imu_step``'s step 1 would pass the sample, without writing anything.
+
+    Returns:
+        ``(f_b (3), filtered f_b (3), its magnitude, its angle from +z, passes, passed the
+        last time)``: m/s², rad, booleans.
+    """
+    stamp = inp[IN_STAMP]
+    fbx, fby, fbz = rotate(cp, inp[IN_ACC], inp[IN_ACC + 1], inp[IN_ACC + 2])
+    gt = st[ST_GRAV_T]
+    age = stamp - gt
+    if math.isnan(gt) or not (0.0 < age <= cp[CP_TIMEOUT]):
+        gx, gy, gz = fbx, fby, fbz
+    else:
+        k = age / (cp[CP_TAU_G] + age)
+        gx = st[ST_GRAV] + k * (fbx - st[ST_GRAV])
+        gy = st[ST_GRAV + 1] + k * (fby - st[ST_GRAV + 1])
+        gz = st[ST_GRAV + 2] + k * (fbz - st[ST_GRAV + 2])
+    norm = math.sqrt(gx * gx + gy * gy + gz * gz)
+    angle = math.acos(max(-1.0, min(1.0, gz / norm))) if norm > 0.0 else math.pi
+    was_ok = st[ST_GRAV_OK] != 0.0
+    limit = cp[CP_G_BAD] if was_ok else cp[CP_G_GOOD]
+    ok = angle < limit and cp[CP_G_MIN] <= norm <= cp[CP_G_MAX]
+    return fbx, fby, fbz, gx, gy, gz, norm, angle, ok, was_ok
+
+
 @_jit
 def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, half, static,
              cp, inp, st, out, aux):
@@ -501,23 +529,10 @@ def imu_step(coef_lat, par_lat, coef_lon, par_lon, offsets, states, lp, share, h
     r = cp   # R row-major at CP_ROT = 0
     stamp, dt, first = inp[IN_STAMP], inp[IN_DT], inp[IN_FIRST] != 0.0
     # 1. gravity check
-    fbx, fby, fbz = rotate(r, inp[IN_ACC], inp[IN_ACC + 1], inp[IN_ACC + 2])
-    gt = st[ST_GRAV_T]
-    age = stamp - gt
-    if math.isnan(gt) or not (0.0 < age <= cp[CP_TIMEOUT]):
-        gx, gy, gz = fbx, fby, fbz
-    else:
-        k = age / (cp[CP_TAU_G] + age)
-        gx = st[ST_GRAV] + k * (fbx - st[ST_GRAV])
-        gy = st[ST_GRAV + 1] + k * (fby - st[ST_GRAV + 1])
-        gz = st[ST_GRAV + 2] + k * (fbz - st[ST_GRAV + 2])
+    fbx, fby, fbz, gx, gy, gz, norm, angle, ok, was_ok = gravity_check(cp, inp, st)
     st[ST_GRAV], st[ST_GRAV + 1], st[ST_GRAV + 2], st[ST_GRAV_T] = gx, gy, gz, stamp
-    norm = math.sqrt(gx * gx + gy * gy + gz * gz)
-    angle = math.acos(max(-1.0, min(1.0, gz / norm))) if norm > 0.0 else math.pi
-    was_ok = st[ST_GRAV_OK] != 0.0
-    limit = cp[CP_G_BAD] if was_ok else cp[CP_G_GOOD]
     aux[AUX_G_NORM], aux[AUX_G_ANGLE] = norm, angle
-    if not (angle < limit and cp[CP_G_MIN] <= norm <= cp[CP_G_MAX]):
+    if not ok:
         st[ST_GRAV_OK] = 0.0
         return 0
     st[ST_GRAV_OK] = 1.0

@@ -43,13 +43,20 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from tank_slosh_ros.config import Config
-from tank_slosh_ros.estimator import _kernels
+from tank_slosh_ros.estimator import _block, _kernels
 from tank_slosh_ros.estimator.attitude import YAW_ACCEL_GATE
+from tank_slosh_ros.estimator.block import BlockResult, Held, ImuBlock
 from tank_slosh_ros.estimator.frames import Mounting
 from tank_slosh_ros.estimator.inputs import FillInput, ScalarInput
 from tank_slosh_ros.estimator.liquid import LiquidModel
 from tank_slosh_ros.estimator.ltr import LoadTransfer
-from tank_slosh_ros.estimator.observer import MIN_SPEED, YawObserver
+from tank_slosh_ros.estimator.observer import (
+    _SPEED_BIN,
+    DISAGREE_NIS,
+    DISAGREE_RESPONSE,
+    MIN_SPEED,
+    YawObserver,
+)
 from tank_slosh_ros.estimator.prediction import Predictor
 from tank_slosh_ros.estimator.types import EstimatorOutput, ImuSample, Level
 from tank_slosh_ros.estimator.warning import WarningState, stage_time_constant
@@ -211,6 +218,18 @@ class Estimator:
         cp[_kernels.CP_Q_AGREE] = math.cos(_ORIENTATION_AGREE)
         cp[_kernels.CP_TAU_LTR] = stage_time_constant(settings.warning.ltr_bandwidth)
         cp[_kernels.CP_TAU_STATIC] = stage_time_constant(settings.warning.static_bandwidth)
+        w = settings.warning
+        self._wcfg = np.array([w.warn_ltr, w.error_ltr, w.warn_ttr, w.error_ttr, w.hysteresis,
+                               w.hold_time, w.min_speed, w.min_duration], dtype=np.float64)
+        """``_block``'s ``wcfg``."""
+        n = self.observer.n
+        o = n + n * n + n   # observer_views: w, P, w_open, then innov (4), gain, response, stats
+        self._ecfg = np.array([est.imu_timeout, _RATE_LIMIT, *_FORCE_RANGE, _STEP_LIMIT,
+                               _JERK_LIMIT, _RATE_STEP_LIMIT, _ANGULAR_ACCEL_LIMIT,
+                               _JERKS_TO_ACCEPT, MIN_SPEED, est.input_timeout, DISAGREE_NIS,
+                               DISAGREE_RESPONSE, o + 4 + 3, o + 9 + 3, o + 14],
+                              dtype=np.float64)
+        """``_block``'s ``ecfg``."""
         self._use_liquid()
         self.reset()
 
@@ -428,12 +447,7 @@ class Estimator:
         self._rejected_in_a_row = 0
         vals = self._out.tolist()
         if not math.isfinite(sum(vals)):
-            # a guard at the output: a state that went non-finite restarts from the next sample
-            self._event('non_finite_state')
-            self._non_finite_stamp = stamp
-            self._reject('non_finite_state', f'estimator state not finite at {stamp:.6f} s: '
-                                             f'restarted')
-            self.reset()
+            self._non_finite(stamp)
             return None
         ng = self._n_groups
         ltr = vals[6]
@@ -472,9 +486,214 @@ class Estimator:
         self._last_output = out
         return out
 
+    def _non_finite(self, stamp: float) -> None:
+        """A guard at the output: a state that went non-finite restarts from the next sample."""
+        self._event('non_finite_state')
+        self._non_finite_stamp = stamp
+        self._reject('non_finite_state', f'estimator state not finite at {stamp:.6f} s: '
+                                         f'restarted')
+        self.reset()
+
     def _missing(self, stamp: float) -> str:
         gone = [h.name for h in (self.steering, self.speed) if not h.fresh(stamp)]
         return ' and '.join(f'no {name}' for name in gone)
+
+    # -- a block of IMU samples (replay) --------------------------------------------------------
+    def held_inputs(self) -> Held:
+        """The speed and steering held now (``block.Held``), for ``block.ImuBlock.add``."""
+        return (*self.speed.snapshot(), *self.steering.snapshot())
+
+    def update_imu_block(self, block: ImuBlock) -> BlockResult:
+        """``check_stale`` at each tick and ``update_imu`` at each sample of ``block``, in order.
+
+        The same outputs and the same state after it as those calls, sample by sample, with
+        the steering and speed each sample was added with (``block`` module docstring); the
+        estimator's own steering and speed are left as they were.
+
+        Args:
+            block: The samples, their held inputs and ticks.
+
+        Returns:
+            The estimates as rows, the level changes and the last estimate.
+        """
+        n = len(block)
+        ng, nc = self._n_groups, len(self.liquid.fills)
+        rows = np.full((n, _block.ROW_SIZE), math.nan)
+        extra = np.zeros((n, ng + 3 * nc))
+        accepted = np.zeros(n, dtype=np.bool_)
+        changes: list[tuple[int, EstimatorOutput]] = []
+        arrays = self._block_arrays(block)
+        sc = np.zeros(_block.SC_SIZE)
+        k = 0
+        while k < n:
+            if arrays is not None:
+                self._to_block(sc)
+                k, code = _block.imu_block(*self._kargs, *arrays, sc, k, rows, extra, accepted)
+                self._from_block(sc)
+                last = int(sc[_block.SC_LAST])
+                if last >= 0:
+                    self._last_output = self._block_output(
+                        block, arrays, rows, extra, last, sc, changed=code == _block.CHANGED)
+                if code == _block.END:
+                    break
+                if code == _block.CHANGED:
+                    changes.append((k, self._last_output))
+                    k += 1
+                    continue
+                if code == _block.NON_FINITE:
+                    self._non_finite(block.samples[k].stamp)
+                    k += 1
+                    continue
+            self._python_sample(block, k, rows, accepted, changes)
+            k += 1
+        return BlockResult(rows=rows[:, :_block.ROW_IMU_ONLY + 1], accepted=accepted,
+                           fills=self.liquid.fills, changes=changes, last=self._last_output)
+
+    def _python_sample(self, block: ImuBlock, k: int, rows: np.ndarray, accepted: np.ndarray,
+                       changes: list[tuple[int, EstimatorOutput]]) -> None:
+        """Sample ``k`` of ``block`` and its ticks through ``check_stale`` and ``update_imu``."""
+        held = block.held[k]
+        saved = self.speed.snapshot(), self.steering.snapshot()
+        self.speed.restore(held[0:3])
+        self.steering.restore(held[3:6])
+        try:
+            for now in block.ticks(k):
+                stale = self.check_stale(now)
+                if stale is not None:
+                    changes.append((k, stale))
+            out = self.update_imu(block.samples[k])
+        finally:
+            self.speed.restore(saved[0])
+            self.steering.restore(saved[1])
+        if out is None:
+            return
+        rows[k, :_block.ROW_IMU_ONLY + 1] = (
+            out.ltr, out.ttr, out.predicted_peak_ltr, out.roll, out.lateral_acceleration,
+            *out.force, *out.moment, int(out.level), float(out.imu_only))
+        accepted[k] = True
+        if out.level_changed:
+            changes.append((k, out))
+
+    def _block_arrays(self, block: ImuBlock) -> tuple | None:
+        """``_block.imu_block``'s arguments after the estimator's arrays and before ``sc``.
+
+        ``None`` if the samples do not pack into arrays (fields of the wrong length or not
+        numbers): then every sample goes through ``update_imu``, which says what is wrong.
+        """
+        samples = block.samples
+        frame = self._frame
+        try:
+            imu = np.array([(*s.linear_acceleration, *s.angular_velocity) for s in samples],
+                           dtype=np.float64).reshape(len(samples), 6)
+            cov0 = np.array([s.orientation_covariance[0] for s in samples], dtype=np.float64)
+            no_quat = cov0 == -1.0
+            quat = np.zeros((len(samples), 4))
+            if not no_quat.all():
+                quat[~no_quat] = np.array([s.orientation for s, skip in zip(samples, no_quat,
+                                                                               strict=True)
+                                           if not skip], dtype=np.float64).reshape(-1, 4)
+        except (TypeError, ValueError, IndexError):
+            return None
+        # what only update_imu judges: a stamp that is not a float > 0, the wrong frame
+        python = np.array([not (type(s.stamp) is float and 0.0 < s.stamp < math.inf)
+                           or (frame and s.frame_id != frame) for s in samples],
+                          dtype=np.bool_).reshape(len(samples))
+        stamps = np.array([s.stamp if type(s.stamp) is float else math.nan for s in samples],
+                          dtype=np.float64).reshape(len(samples))
+        held = np.array(block.held, dtype=np.float64).reshape(len(samples), 6)
+        speed_stamp, speed_value, speed_rate = (np.ascontiguousarray(held[:, i])
+                                                for i in range(3))
+        steer_stamp, steer_value = (np.ascontiguousarray(held[:, i]) for i in (3, 4))
+        # the observer's linear model per speed bin (YawObserver.linear's key: round(u/bin))
+        timeout = self.speed.timeout
+        speed_ok = np.abs(stamps - speed_stamp) <= timeout
+        fresh = speed_ok & (np.abs(stamps - steer_stamp) <= self.steering.timeout)
+        observe = fresh & (np.where(speed_ok, speed_value, 0.0) >= MIN_SPEED)
+        keys = np.rint(np.where(observe, speed_value, 0.0) / _SPEED_BIN)
+        obs_index = np.full(len(samples), -1, dtype=np.int64)
+        models = [np.zeros(0)]
+        if observe.any():
+            unique, inverse = np.unique(keys[observe], return_inverse=True)
+            models = [self.observer.linear(float(key) * _SPEED_BIN)[5] for key in unique]
+            obs_index[observe] = inverse
+        grid = self.predictor._grid
+        slot = np.array([grid(t) for t in stamps.tolist()], dtype=np.float64)
+        ob = self.observer
+        return (np.vstack(models), obs_index, ob.state, ob._cfg, self._wcfg,
+                self._ecfg, imu, quat, no_quat, python, stamps, speed_stamp, speed_value,
+                speed_rate, steer_stamp, steer_value, slot,
+                np.array(block.tick_times, dtype=np.float64),
+                np.array(block.tick_start, dtype=np.int64))
+
+    def _to_block(self, sc: np.ndarray) -> None:
+        """The scalar state into ``_block``'s ``sc``."""
+        w = self.warning
+        slot = self.predictor._slot
+        sc[:] = (
+            self._stamp, *self._last_f, *self._last_w, self._jerks, self._candidate,
+            self._rejected_in_a_row, self._received, self._accepted,
+            self._events.get('no_orientation', 0), self._events.get('bad_orientation', 0),
+            self._peak, self._ttr, self._pred_stamp, float(self._was_imu_only),
+            float(self.observer.idle), int(w.level), w.since, *w._above,
+            math.nan if slot is None else slot, -1.0, math.inf, 0.0, math.inf, math.inf)
+
+    def _from_block(self, sc: np.ndarray) -> None:
+        """``sc`` back into the scalar state."""
+        v = sc.tolist()
+        self._stamp = v[_block.SC_STAMP]
+        self._last_f = tuple(v[_block.SC_LAST_F:_block.SC_LAST_F + 3])
+        self._last_w = tuple(v[_block.SC_LAST_W:_block.SC_LAST_W + 3])
+        self._jerks = int(v[_block.SC_JERKS])
+        self._candidate = v[_block.SC_CANDIDATE]
+        self._rejected_in_a_row = int(v[_block.SC_IN_A_ROW])
+        self._received = int(v[_block.SC_RECEIVED])
+        self._accepted = int(v[_block.SC_ACCEPTED])
+        # counted in the order they first came, as update_imu's dict would have them
+        firsts = sorted((v[first], name, v[count]) for name, count, first in (
+            ('no_orientation', _block.SC_NO_ORIENTATION, _block.SC_FIRST_NO_ORIENTATION),
+            ('bad_orientation', _block.SC_BAD_ORIENTATION, _block.SC_FIRST_BAD_ORIENTATION)))
+        for _, name, count in firsts:
+            if count:
+                self._events[name] = int(count)
+        self._peak, self._ttr = v[_block.SC_PEAK], v[_block.SC_TTR]
+        self._pred_stamp = v[_block.SC_PRED_STAMP]
+        self._was_imu_only = v[_block.SC_WAS_IMU_ONLY] != 0.0
+        self.observer.idle = v[_block.SC_IDLE] != 0.0
+        w = self.warning
+        w.level, w.since = Level(int(v[_block.SC_LEVEL])), v[_block.SC_SINCE]
+        w._above = v[_block.SC_ABOVE:_block.SC_ABOVE + 2]
+
+    def _block_output(self, block: ImuBlock, arrays: tuple, rows: np.ndarray,
+                      extra: np.ndarray, k: int, sc: np.ndarray, *, changed: bool
+                      ) -> EstimatorOutput:
+        """Sample ``k``'s estimate from ``_block``'s rows, as ``update_imu`` makes it."""
+        row = rows[k].tolist()
+        ext = extra[k].tolist()
+        ng, nc = self._n_groups, len(self.liquid.fills)
+        stamp = block.samples[k].stamp
+        level = Level(int(row[_block.ROW_LEVEL]))
+        imu_only = row[_block.ROW_IMU_ONLY] != 0.0
+        self.warning.reason = self.warning.describe(
+            level, abs(row[_block.ROW_LTR_LP]), row[_block.ROW_PEAK], row[_block.ROW_TTR],
+            float(sc[_block.SC_LAST_SPEED]), row[_block.ROW_STATIC],
+            sc[_block.SC_LAST_DISAGREES] != 0.0)
+        reason = self.warning.reason
+        if imu_only:
+            held = block.held[k]
+            gone = [h.name for h, at in ((self.steering, held[3]), (self.speed, held[0]))
+                    if not abs(stamp - at) <= h.timeout]
+            reason += ('; IMU only: ' + ' and '.join(f'no {name}' for name in gone)
+                       + ', no prediction')
+        cg = ext[ng:ng + 2 * nc]
+        return EstimatorOutput(
+            stamp=float(stamp), force=tuple(row[_block.ROW_FORCE:_block.ROW_FORCE + 3]),
+            moment=tuple(row[_block.ROW_MOMENT:_block.ROW_MOMENT + 3]),
+            ltr=row[_block.ROW_LTR], ttr=row[_block.ROW_TTR],
+            predicted_peak_ltr=row[_block.ROW_PEAK], roll=row[_block.ROW_ROLL],
+            lateral_acceleration=row[_block.ROW_LATERAL], level=level, level_changed=changed,
+            reason=reason, imu_only=imu_only, fills=self.liquid.fills,
+            liquid_cg=tuple(zip(cg[0::2], cg[1::2], strict=True)),
+            free_surface_angle=tuple(ext[ng + 2 * nc:]), ltr_groups=tuple(ext[:ng]))
 
     def _prediction(self, stamp: float, fresh: bool, speed: float, accel: float, ltr: float,
                     roll: float, roll_rate: float, lateral: float) -> tuple[float, float]:

@@ -151,7 +151,7 @@ class WarningState:
             new = old
         if new != old:
             self.level, self.since = new, stamp
-        self.reason = self._reason(new, abs(ltr), peak_ltr, ttr, speed, static_ltr, disagrees)
+        self.reason = self.describe(new, abs(ltr), peak_ltr, ttr, speed, static_ltr, disagrees)
         return new, new != old
 
     def stale(self, stamp: float, reason: str) -> bool:
@@ -162,8 +162,19 @@ class WarningState:
         self.level, self.since = Level.STALE, stamp
         return True
 
-    def _reason(self, level: Level, ltr: float, peak: float, ttr: float, speed: float,
-                static: float, disagrees: bool) -> str:
+    def describe(self, level: Level, ltr: float, peak: float, ttr: float, speed: float,
+                 static: float, disagrees: bool) -> str:
+        """The reason in words for ``level`` at these numbers (``update``'s arguments).
+
+        Args:
+            level: The level.
+            ltr: ``|LTR|`` now, low-passed.
+            peak: Predicted peak ``|LTR|`` (NaN without prediction).
+            ttr: Time to rollover, s (``inf`` if none).
+            speed: Forward speed, m/s (``inf``: unknown).
+            static: The static LTR.
+            disagrees: The observer's model disagrees with the sensors.
+        """
         s = self.s
         pred = '' if math.isnan(peak) else f', predicted peak {peak:.2f}'
         ttr_text = 'none' if math.isinf(ttr) else f'{ttr:.2f} s'
