@@ -59,8 +59,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'tank-slosh = tank_slosh_ros.cli:main',
-            'tank_slosh_monitor = tank_slosh_ros.cli:monitor_main',
+            'tank-slosh = tank_slosh_ros.cli:entry',
+            'tank_slosh_monitor = tank_slosh_ros.cli:monitor_entry',
         ],
     },
 )

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
+import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from tank_slosh_ros import __version__
 from tank_slosh_ros.errors import TankSloshError
 
-__all__ = ['main', 'monitor_main']
+__all__ = ['end_process', 'entry', 'main', 'monitor_entry', 'monitor_main']
 
 EXIT_USAGE = 2
 
@@ -55,9 +58,40 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def monitor_main(argv: Sequence[str] | None = None) -> int:
-    """Console script ``tank_slosh_monitor``; ``scripts/monitor`` after colcon (``ros2 run``)."""
+    """``tank-slosh monitor`` with these arguments (``sys.argv[1:]`` by default)."""
     return main(['monitor', *(sys.argv[1:] if argv is None else argv)])
 
 
+def entry() -> NoReturn:
+    """Console script ``tank-slosh``: ``main``, then ``end_process``."""
+    end_process(main())
+
+
+def monitor_entry() -> NoReturn:
+    """Console script ``tank_slosh_monitor``; ``scripts/monitor`` after colcon (``ros2 run``)."""
+    end_process(monitor_main())
+
+
+def end_process(status: int) -> NoReturn:
+    """End the process with ``status`` now, without the interpreter's teardown.
+
+    By the time ``main`` returns a command has closed everything it opened (bags, output
+    files renamed into place, process pools, Dask clients, the ROS node and context).  What
+    Python would do next is free every object and module one by one: with numba, scipy and
+    matplotlib loaded that took 0.2-0.6 s of every command here (0.64 s after a 600 s replay),
+    longer than many a command's own work.  So logging is shut down and the standard streams
+    flushed, and the process ends (``os._exit``).  The ``atexit`` handlers that are skipped
+    are numba's and llvmlite's shutdown flags, matplotlib's and Pillow's caches and
+    multiprocessing's join of children that have already been joined.
+    """
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe or stream: nothing more can be said
+            pass
+    os._exit(status)
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    entry()

@@ -83,3 +83,18 @@ def test_issue16_console_scripts_cannot_collide():
                if e.group == 'console_scripts'}
     assert scripts == {'tank-slosh', 'tank_slosh_monitor'}
     assert not (Path(sys.executable).parent / 'monitor').exists()
+
+
+def test_the_process_ends_with_its_status_and_all_of_its_output(capsys, tmp_path):
+    """``end_process`` skips the interpreter's teardown: what the command printed must still
+    arrive whole through a pipe, and its exit status be the process's."""
+    args = ('info', 'config/tank_semitrailer.yaml')
+    assert main(list(args)) == 0
+    expected = capsys.readouterr().out
+    out = run(*args)
+    assert out.returncode == 0, out.stderr
+    assert len(expected) > 2000 and out.stdout == expected
+    failed = run('replay', 'no_such_bag', '--config', 'config/tank_semitrailer.yaml', '--out',
+                 str(tmp_path))
+    assert failed.returncode == 2 and 'no_such_bag' in failed.stderr
+    assert 'no_such_bag' in (tmp_path / 'fleet.md').read_text()

@@ -51,9 +51,10 @@ class _Bag:
         return list(self._events), {'imu': 0, 'steering': 0, 'speed': 0, 'fill': 0}
 
 
-def _per_sample(config, events):
+def _per_sample(config, events, setup=lambda est: None):
     """The oracle: ``update_imu`` per sample, ``check_stale`` at each tick (replay before #15)."""
     est = Estimator(config)
+    setup(est)
     rows, stamps, changes = [], [], []
     next_tick = None
     for event in events:
@@ -83,11 +84,15 @@ def _per_sample(config, events):
     return est, rows, stamps, changes
 
 
-def _compare(config, events):
-    """Both paths over ``events``; assert they agree; the block's result and level changes."""
-    est, rows, stamps, changes = _per_sample(config, events)
+def _compare(config, events, setup=lambda est: None):
+    """Both paths over ``events``; assert they agree; the block's result and level changes.
+
+    ``setup(estimator)`` is applied to both estimators first.
+    """
+    est, rows, stamps, changes = _per_sample(config, events, setup)
     seen = []
     block_est = Estimator(config)
+    setup(block_est)
     result = replay.run_estimator(config, _Bag(events), estimator=block_est,
                                   on_status=lambda out, log, ns: seen.append(out))
     table = result.table
@@ -194,9 +199,10 @@ def test_a_clean_drive_agrees_and_runs_in_the_compiled_loop(hard_drive, monitor_
     assert {int(c.level) for c in changes} >= {Level.WARN, Level.ERROR}
     n = len(result.table['ltr'])
     predictions = result.health['model']['predictions']
-    # update_imu ran for the first sample and the samples that predict, hardly any other
+    # update_imu ran for the first sample and a handful of others; the 10 Hz predictions
+    # (at 200 Hz, one sample in 20) in the compiled loop
     assert predictions > 0.09 * n / 2
-    assert monitor_calls['block'] <= predictions + 20, monitor_calls
+    assert monitor_calls['block'] <= 10, monitor_calls
 
 
 @pytest.fixture
@@ -278,14 +284,27 @@ def test_the_real_recording_agrees_to_the_bit(tmp_path):
     assert len(result.table['ltr']) > 3000
 
 
+def test_a_prediction_that_raises_is_taken_again_by_update_imu(short_drive):
+    """A prediction that raises inside the compiled loop (here: a negative horizon) puts the
+    sample's state back and hands it to ``update_imu``, which counts the error and says it."""
+    def negative_horizon(est):
+        est.predictor.horizon = -1.0
+
+    result, _ = _compare(load_config(CONFIG), short_drive, negative_horizon)
+    model = result.health['model']
+    assert model['prediction_errors'] == model['predictions'] > 30
+    assert 'prediction failed at' in model['message'] and 'negative dimensions' in \
+        model['message']
+
+
 def test_a_state_gone_non_finite_restarts_alike(short_drive, monkeypatch):
-    """The liquid's state poisoned after the third prediction (as a defect in a kernel would):
-    the next sample, the compiled loop's, restarts the estimator as ``update_imu`` does."""
+    """The liquid's state poisoned after the first sample (as a defect in a kernel would): the
+    next sample, the compiled loop's, restarts the estimator as ``update_imu`` does."""
     inner = Estimator.update_imu
 
     def poisoned(self, sample, **kwargs):
         out = inner(self, sample, **kwargs)
-        if self._predictions == 3 and not getattr(self, '_poisoned', False):
+        if self._accepted == 1 and not getattr(self, '_poisoned', False):
             self._poisoned = True
             self.liquid.states[:] = math.nan
         return out

@@ -320,10 +320,9 @@ def test_issue12_a_bag_with_frozen_imu_stamps_is_no_result(tmp_path, capsys):
 
 def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, monkeypatch):
     """Self-check at the replay: a drive in which the estimator's state went non-finite (here
-    made so at the 20th sample that goes through ``update_imu`` itself, the ~200th of the
-    drive: the replay's block path takes the others, and this one's prediction is due; as a
-    defect in a kernel would) fails with one line and a non-zero status, and its summary.json
-    says why, instead of a result that looks fine."""
+    made so after its first sample, the one ``update_imu`` takes itself: the replay's compiled
+    block loop takes the next, as a defect in a kernel would) fails with one line and a
+    non-zero status, and its summary.json says why, instead of a result that looks fine."""
     import json
 
     from tank_slosh_ros.cli import main
@@ -331,13 +330,13 @@ def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, mon
     bag = tmp_path / 'drive'
     write_drive(bag, duration=5.0, rate=100.0)
     update = Estimator.update_imu
-    calls = [0]
 
     def poisoned(self, sample):
-        calls[0] += 1
-        if calls[0] == 20:
+        out = update(self, sample)
+        if self._accepted == 1 and not getattr(self, '_poisoned', False):
+            self._poisoned = True       # (each estimator once: the warm-up's too)
             self._st[:] = math.nan
-        return update(self, sample)
+        return out
 
     monkeypatch.setattr(Estimator, 'update_imu', poisoned)
     out = tmp_path / 'o'

@@ -57,9 +57,11 @@ from tank_slosh_ros.estimator.observer import (
     MIN_SPEED,
     YawObserver,
 )
-from tank_slosh_ros.estimator.prediction import Predictor
+from tank_slosh_ros.estimator.prediction import _MIN_SPEED as PREDICTION_MIN_SPEED
+from tank_slosh_ros.estimator.prediction import OFFSET_DEADBAND, OFFSET_LIMIT, Predictor
 from tank_slosh_ros.estimator.types import EstimatorOutput, ImuSample, Level
 from tank_slosh_ros.estimator.warning import WarningState, stage_time_constant
+from tank_slosh_ros.physics import rollover
 from tank_slosh_ros.physics.sections import G0
 
 __all__ = ['Estimator', 'zero_slip_x']
@@ -524,11 +526,14 @@ class Estimator:
         changes: list[tuple[int, EstimatorOutput]] = []
         arrays = self._block_arrays(block)
         sc = np.zeros(_block.SC_SIZE)
+        saved = np.zeros(self._st.size + self.liquid.states.size + self.observer.state.size
+                         + _block.SC_SIZE)
         k = 0
         while k < n:
             if arrays is not None:
                 self._to_block(sc)
-                k, code = _block.imu_block(*self._kargs, *arrays, sc, k, rows, extra, accepted)
+                k, code = _block.imu_block(*self._kargs, *arrays, sc, k, rows, extra, accepted,
+                                           saved)
                 self._from_block(sc)
                 last = int(sc[_block.SC_LAST])
                 if last >= 0:
@@ -616,14 +621,34 @@ class Estimator:
             unique, inverse = np.unique(keys[observe], return_inverse=True)
             models = [self.observer.linear(float(key) * _SPEED_BIN)[5] for key in unique]
             obs_index[observe] = inverse
-        grid = self.predictor._grid
+        pr = self.predictor
+        grid = pr._grid
         slot = np.array([grid(t) for t in stamps.tolist()], dtype=np.float64)
+        # the prediction's steps where one may be due: fresh, in a new slot (elsewhere NaN,
+        # and a prediction due there goes through update_imu)
+        steps = np.full((2, len(samples)), math.nan)
+        new_slot = fresh & np.r_[True, slot[1:] != slot[:-1]]
+        for k in np.flatnonzero(new_slot).tolist():
+            speed = float(speed_value[k])
+            try:
+                steps[:, k] = (pr._step(speed), rollover.prediction_yaw_step(pr.model, speed))
+            except (ArithmeticError, ValueError):
+                continue
         ob = self.observer
-        return (np.vstack(models), obs_index, ob.state, ob._cfg, self._wcfg,
-                self._ecfg, imu, quat, no_quat, python, stamps, speed_stamp, speed_value,
-                speed_rate, steer_stamp, steer_value, slot,
+        eq = pr._equilibrium
+        return (np.vstack(models), obs_index, ob.state, ob._cfg, self._wcfg, self._ecfg,
+                *pr._arrays, pr._lat, pr._lon, eq['a_y'], eq['susp'], eq['z_u'], eq['ltr'],
+                self._pcfg(), imu, quat, no_quat, python, stamps, speed_stamp, speed_value,
+                speed_rate, steer_stamp, steer_value, slot, steps[0], steps[1],
                 np.array(block.tick_times, dtype=np.float64),
                 np.array(block.tick_start, dtype=np.int64))
+
+    def _pcfg(self) -> np.ndarray:
+        """``_block``'s ``pcfg`` for the current predictor."""
+        pr = self.predictor
+        return np.array([pr.period, _OFFSET_TAU, OFFSET_LIMIT, OFFSET_DEADBAND,
+                         rollover.LIFT_MARGIN, PREDICTION_MIN_SPEED, pr._ltr_gain,
+                         pr._axle_share, pr.horizon], dtype=np.float64)
 
     def _to_block(self, sc: np.ndarray) -> None:
         """The scalar state into ``_block``'s ``sc``."""
@@ -635,7 +660,8 @@ class Estimator:
             self._events.get('no_orientation', 0), self._events.get('bad_orientation', 0),
             self._peak, self._ttr, self._pred_stamp, float(self._was_imu_only),
             float(self.observer.idle), int(w.level), w.since, *w._above,
-            math.nan if slot is None else slot, -1.0, math.inf, 0.0, math.inf, math.inf)
+            math.nan if slot is None else slot, -1.0, math.inf, 0.0, math.inf, math.inf,
+            self._offset, self._offset_stamp, self._predictions, self.predictor.last)
 
     def _from_block(self, sc: np.ndarray) -> None:
         """``sc`` back into the scalar state."""
@@ -662,6 +688,13 @@ class Estimator:
         w = self.warning
         w.level, w.since = Level(int(v[_block.SC_LEVEL])), v[_block.SC_SINCE]
         w._above = v[_block.SC_ABOVE:_block.SC_ABOVE + 2]
+        self._offset, self._offset_stamp = v[_block.SC_OFFSET], v[_block.SC_OFFSET_STAMP]
+        predictions = int(v[_block.SC_PREDICTIONS])
+        if predictions != self._predictions:
+            self._predictions = predictions
+            self._model_error = ''
+            self.predictor.last = v[_block.SC_PREDICTED_AT]
+            self.predictor._slot = v[_block.SC_SLOT]
 
     def _block_output(self, block: ImuBlock, arrays: tuple, rows: np.ndarray,
                       extra: np.ndarray, k: int, sc: np.ndarray, *, changed: bool
