@@ -130,22 +130,34 @@ def _read_all(path: Path) -> int:
     return n
 
 
-def _estimator_only(config, path: Path) -> float:
+def _estimator_only(config, path: Path, *, block: bool) -> float:
+    """Seconds of the estimator alone over the decoded inputs.
+
+    ``block``: as the replay feeds it (``Estimator.update_imu_block``, the block made here
+    counted); else one ``update_imu`` per sample.
+    """
     from tank_slosh_ros.estimator import Estimator
+    from tank_slosh_ros.estimator.block import ImuBlock
 
     with InputBag(path, typestore=load_typestore(), inputs=InputTopics()) as bag:
         events, _ = bag.events()
     est = Estimator(config)
+    samples = ImuBlock()
     start = time.perf_counter()
     for e in events:
         if e.kind == IMU:
-            est.update_imu(e.value)
+            if block:
+                samples.add(e.value, est.held_inputs())
+            else:
+                est.update_imu(e.value)
         elif e.kind == STEERING:
             est.update_steering(e.stamp, e.value)
         elif e.kind == SPEED:
             est.update_speed(e.stamp, e.value)
         else:
             est.update_fill(e.stamp, e.value)
+    if block:
+        est.update_imu_block(samples)
     return time.perf_counter() - start
 
 
@@ -209,7 +221,8 @@ def main() -> list[Row]:
                                              estimator=_Constant(n_fills)))
         t_tool_messages = _message_path(lambda: replay_bag(drive, config, work / 'out', options,
                                                            estimator=_Constant(n_fills)))
-        t_est = min(_estimator_only(config, drive) for _ in range(2))
+        t_est = min(_estimator_only(config, drive, block=True) for _ in range(2))
+        t_each = min(_estimator_only(config, drive, block=False) for _ in range(2))
         read_rate, replay_rate, tool_rate = n_imu / t_read, n_imu / t_replay, n_imu / t_tool
         print(f'drive: {n_imu} IMU messages, {size / 1e6:.1f} MB MCAP')
         print(f'{"":44s} {"time s":>8s} {"IMU msg/s":>10s}')
@@ -220,8 +233,10 @@ def main() -> list[Row]:
               f'{tool_rate:10.0f}')
         print(f'{"the same, read message by message (rosbags)":44s} {t_tool_messages:8.3f} '
               f'{n_imu / t_tool_messages:10.0f}')
-        print(f'{"estimator updates alone (decoded inputs)":44s} {t_est:8.3f} '
+        print(f'{"estimator alone, blocks (decoded inputs)":44s} {t_est:8.3f} '
               f'{n_imu / t_est:10.0f}')
+        print(f'{"estimator alone, update_imu per sample":44s} {t_each:8.3f} '
+              f'{n_imu / t_each:10.0f}')
         print(f'{"replay end to end, CPU time of the process":44s} {c_replay:8.3f} '
               f'{n_imu / c_replay:10.0f}')
         print(f'replay / baseline {replay_rate / read_rate:.2f}x (target >= 0.5x), '
@@ -256,8 +271,9 @@ def main() -> list[Row]:
             f'read+decode {read_rate:.0f} ({tool_rate / read_rate:.2f}x)'),
         Row('replay', 'tooling: MCAP chunks vs message by message (rosbags)',
             f'{t_tool_messages / t_tool:.2f}x', 'the chunk path is kept while > 2x'),
-        Row('replay', 'estimator updates alone, IMU msg/s', f'{n_imu / t_est:.0f}',
-            'replay >= 20000 needs this well above 20000'),
+        Row('replay', 'estimator alone as the replay feeds it (blocks), IMU msg/s',
+            f'{n_imu / t_est:.0f}', f'update_imu per sample {n_imu / t_each:.0f} '
+                                    f'({t_each / t_est:.2f}x slower)'),
         *(Row('replay', f'--jobs 2 vs --jobs 1, {BATCH_SIZE} bags of {duration:g} s',
               f'{t1 / t2:.2f}x', f'>= 1.6x (load average {load:.1f} on {os.cpu_count()} CPUs; '
               f'from CPU time {t1 / (cpu2 / 2):.2f}x)')
