@@ -32,7 +32,8 @@ JIT_FREE := test/test_estimator.py test/test_estimator_parts.py test/test_rigid_
 	test/test_sections.py test/test_slosh.py test/test_roll_plane.py test/test_rollover.py \
 	test/test_simulate.py test/test_estimator_closed_loop.py test/test_estimator_glitches.py \
 	test/test_estimator_lever_arm.py test/test_estimator_liquid.py \
-	test/test_estimator_prediction.py test/test_estimator_scenarios.py test/test_modes.py
+	test/test_estimator_prediction.py test/test_estimator_scenarios.py test/test_modes.py \
+	test/test_estimator_block.py
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ''

@@ -538,7 +538,7 @@ class Estimator:
                 last = int(sc[_block.SC_LAST])
                 if last >= 0:
                     self._last_output = self._block_output(
-                        block, arrays, rows, extra, last, sc, changed=code == _block.CHANGED)
+                        block, rows, extra, last, sc, changed=code == _block.CHANGED)
                 if code == _block.END:
                     break
                 if code == _block.CHANGED:
@@ -696,9 +696,8 @@ class Estimator:
             self.predictor.last = v[_block.SC_PREDICTED_AT]
             self.predictor._slot = v[_block.SC_SLOT]
 
-    def _block_output(self, block: ImuBlock, arrays: tuple, rows: np.ndarray,
-                      extra: np.ndarray, k: int, sc: np.ndarray, *, changed: bool
-                      ) -> EstimatorOutput:
+    def _block_output(self, block: ImuBlock, rows: np.ndarray, extra: np.ndarray, k: int,
+                      sc: np.ndarray, *, changed: bool) -> EstimatorOutput:
         """Sample ``k``'s estimate from ``_block``'s rows, as ``update_imu`` makes it."""
         row = rows[k].tolist()
         ext = extra[k].tolist()
