@@ -337,3 +337,19 @@ def test_a_state_gone_non_finite_restarts_alike(short_drive, monkeypatch):
     assert repr([out for _, out in result.changes]) == repr(changes)
     assert repr(block_est.health()) == repr(est.health())
     assert est.health()['imu']['rejected'] == {'non_finite_state': 1}
+
+
+def test_numba_interp_is_numpys_to_the_bit():
+    """The loop's LTR offset takes the model's steady LTR from numba's ``np.interp``, the
+    per-sample path from numpy's (``Predictor.steady_ltr``): the same algorithm, so the same
+    bits (an assumption about numba, checked here on the table the estimator uses)."""
+    import numba
+
+    interp = numba.njit(lambda x, xp, fp: np.interp(x, xp, fp))
+    eq = Estimator(load_config(CONFIG)).predictor._equilibrium
+    xp, fp = eq['a_y'], eq['ltr']
+    rng = np.random.default_rng(7)
+    xs = np.concatenate([rng.uniform(-0.1, 1.2 * xp[-1], 20000), xp, [0.0, -0.0, 1e-300]])
+    ours = np.array([interp(x, xp, fp) for x in xs])
+    theirs = np.array([np.interp(x, xp, fp) for x in xs])
+    assert repr(ours.tolist()) == repr(theirs.tolist())
