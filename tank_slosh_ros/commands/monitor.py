@@ -134,7 +134,6 @@ def run(args: argparse.Namespace) -> int:
     """
     import contextlib
     import faulthandler
-    import signal
 
     from tank_slosh_ros.config import shipped_config
 
@@ -161,18 +160,6 @@ def run(args: argparse.Namespace) -> int:
     from tank_slosh_ros.errors import ConfigError
     from tank_slosh_ros.ros.node import MonitorNode
 
-    # SIGINT: rclpy's handler shuts the context down, which ends the spin
-    # (ExternalShutdownException), and then hands the signal on to Python's, which raises
-    # KeyboardInterrupt wherever the main thread is: inside a ``__del__`` of rclpy's that
-    # printed "Exception ignored in: <function Future.__del__> ... Traceback" (once in ~50
-    # signalled shutdowns).  Once spinning, the spin's end is enough.
-    spinning = False
-
-    def on_sigint(signum: int, frame: Any) -> None:
-        if not spinning:
-            raise KeyboardInterrupt
-
-    signal.signal(signal.SIGINT, on_sigint)
     try:
         rclpy.init(args=['tank-slosh-monitor', '--ros-args', *ros_args])
     except RuntimeError as exc:  # rclpy's RCLError: malformed --ros-args
@@ -208,7 +195,6 @@ def run(args: argparse.Namespace) -> int:
         else:
             node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
                                    f'started (imports, model build, kernel warm-up)')
-        spinning = True
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
