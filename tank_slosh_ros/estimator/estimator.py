@@ -496,8 +496,14 @@ class Estimator:
                                          f'restarted')
         self.reset()
 
-    def _missing(self, stamp: float) -> str:
-        gone = [h.name for h in (self.steering, self.speed) if not h.fresh(stamp)]
+    def _missing(self, stamp: float, held: Held | None = None) -> str:
+        """Which of steering and speed are not fresh at ``stamp`` (s), in words.
+
+        As held now, or as in ``held`` (``held_inputs``): e.g. ``'no steering and no speed'``.
+        """
+        at = (None, None) if held is None else (held[3], held[0])
+        gone = [h.name for h, then in zip((self.steering, self.speed), at, strict=True)
+                if not h.fresh(stamp, then)]
         return ' and '.join(f'no {name}' for name in gone)
 
     # -- a block of IMU samples (replay) --------------------------------------------------------
@@ -711,11 +717,7 @@ class Estimator:
             sc[_block.SC_LAST_DISAGREES] != 0.0)
         reason = self.warning.reason
         if imu_only:
-            held = block.held[k]
-            gone = [h.name for h, at in ((self.steering, held[3]), (self.speed, held[0]))
-                    if not abs(stamp - at) <= h.timeout]
-            reason += ('; IMU only: ' + ' and '.join(f'no {name}' for name in gone)
-                       + ', no prediction')
+            reason += '; IMU only: ' + self._missing(stamp, block.held[k]) + ', no prediction'
         cg = ext[ng:ng + 2 * nc]
         return EstimatorOutput(
             stamp=float(stamp), force=tuple(row[_block.ROW_FORCE:_block.ROW_FORCE + 3]),

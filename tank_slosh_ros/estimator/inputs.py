@@ -49,9 +49,10 @@ class _Holder:
                                              f'the last one ({self.stamp:.6f} s)')
         return True
 
-    def fresh(self, now: float) -> bool:
-        """Whether the value is usable at ``now`` (s)."""
-        return abs(now - self.stamp) <= self.timeout  # False while stamp is NaN
+    def fresh(self, now: float, stamp: float | None = None) -> bool:
+        """Whether the value is usable at ``now`` (s); ``stamp``: held from then instead (s)."""
+        at = self.stamp if stamp is None else stamp
+        return abs(now - at) <= self.timeout  # False while stamp is NaN
 
     def reset(self) -> None:
         """Forget the value's stamp (after a time jump): the counters stay."""
