@@ -249,11 +249,14 @@ class Harness:
     def stream(self, t0: float, t1: float, rate: float, *, speed: float | None = None,
                f: Callable[[float], tuple] = lambda t: (0.0, 0.0, G),
                w: Callable[[float], tuple] = lambda t: (0.0, 0.0, 0.0)) -> list[Imu]:
-        """Send an IMU stream at ``rate`` Hz of stamp time (with odometry every 10th)."""
+        """Send an IMU stream at ``rate`` Hz of stamp time (with odometry every 10th; under
+        ``use_sim_time`` each sample's stamp on ``/clock`` first)."""
         sent = []
         n = round((t1 - t0) * rate)
         for k in range(n):
             t = t0 + k / rate
+            if self.clock_pub is not None:
+                self.clock(t)
             if speed is not None and k % 10 == 0:
                 self.odom(t, speed)
             msg = imu_msg(t, f=f(t), w=w(t))
@@ -275,7 +278,8 @@ class Harness:
 
         Args:
             feed: Keep a 100 Hz IMU stream going meanwhile (stamps after the last sent), so
-                that the IMU does not go stale while waiting.
+                that the IMU does not go stale while waiting; under ``use_sim_time`` the
+                ``/clock`` follows the stamps.
             timeout: Longest wait, s.
         """
         n = len(self.got['/diagnostics'])
@@ -283,6 +287,8 @@ class Harness:
         while len(self.got['/diagnostics']) <= n:
             assert time.monotonic() < end, 'no /diagnostics'
             if feed:
+                if self.clock_pub is not None:
+                    self.clock(self.last_stamp + 0.01)
                 self.imu(imu_msg(self.last_stamp + 0.01))
             self.spin_for(0.01)
         msg = self.got['/diagnostics'][-1]

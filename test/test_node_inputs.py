@@ -286,22 +286,36 @@ def _check_outputs(h: Harness, live: list[int]) -> None:
     assert all(math.isfinite(m.data) and -1.0 <= m.data <= 1.0 for m in h.got['rollover/ltr'])
     live += [level(m.status[0]) for m in h.got['rollover/status']]
     for topic in ('slosh/wrench', 'rollover/ltr', 'rollover/ttr', 'rollover/status',
-                  '/diagnostics'):
+                  '/diagnostics', 'slosh/markers'):
         h.got[topic].clear()
 
 
-def test_issue12_malformed_messages_among_valid_ones(harness, count=10_000):
+@pytest.fixture
+def sim_harness():
+    h = Harness(use_sim_time=True)
+    yield h
+    h.close()
+
+
+def test_issue12_malformed_messages_among_valid_ones(sim_harness, count=10_000):
     """Acceptance of issue 12: 10,000 malformed IMU messages among valid samples of a steady
     0.1 g turn at 15 m/s (one or two after each valid one): the node stays up, no estimator
     exception, every output finite, never ERROR, every valid sample after the last glitch
     answered with a finite wrench, and resident memory within 20 MB of that after the first
-    1,000."""
+    1,000.
+
+    The node runs on ``/clock`` set to each valid sample's stamp: whether the IMU went stale
+    is then decided by the stream, not by how long this (shared, loaded) host took to pass
+    30,000 messages (a 0.5 s stall of the wall clock was STALE in one CI run).
+    """
+    harness = sim_harness
     rng = random.Random(12)
     t, sent, rss, levels = 1.0, 0, [], []
     harness.stream(t, t + 0.5, 100.0, speed=15.0, f=turn_force(1.0),
                    w=lambda _: (0.0, 0.0, 1.0 / 15.0))
     t += 0.5
     while sent < count:
+        harness.clock(t)
         if round(t * 100) % 10 == 0:
             harness.odom(t, 15.0)
         good = imu_msg(t, f=(0.0, 1.0, G), w=(0.0, 0.0, 1.0 / 15.0))
@@ -321,6 +335,7 @@ def test_issue12_malformed_messages_among_valid_ones(harness, count=10_000):
     harness.spin_for(0.05)
     _check_outputs(harness, levels)
     for k in range(100):                          # after the last glitch: all answered
+        harness.clock(t + 0.01 * k)
         harness.imu(imu_msg(t + 0.01 * k, f=(0.0, 1.0, G), w=(0.0, 0.0, 1.0 / 15.0)))
     assert harness.spin_until(lambda: len(harness.got['slosh/wrench']) == 100)
     _check_outputs(harness, levels)
