@@ -74,9 +74,53 @@ def test_signal_exits_zero_quickly(sig):
         elapsed = time.monotonic() - start
         output = proc.stdout.read()
     assert code == 0, output
-    assert elapsed < 3.0
+    assert elapsed < 5.0        # ros2 launch's sigterm_timeout: then it escalates the signal
     assert not [line for line in output.splitlines() if line.startswith(_SHUTDOWN_NOISE)]
     assert 'monitoring' in output and 'ready: subscribed' in output
+
+
+_FINALISER_LOOP = """
+import os, signal, sys, time
+from tank_slosh_ros.commands.monitor import interrupt
+signal.signal(signal.SIGINT, interrupt if sys.argv[1] == 'monitor' else signal.default_int_handler)
+signalled = False
+
+class Finalised:
+    def __del__(self):                 # the first one signals itself, then runs on for 5 ms
+        global signalled
+        if not signalled:
+            signalled = True
+            os.kill(os.getpid(), signal.SIGINT)
+            end = time.perf_counter() + 0.005
+            while time.perf_counter() < end:
+                pass
+
+end = time.monotonic() + 3.0
+try:
+    while time.monotonic() < end:
+        Finalised()
+    print('not interrupted')
+except KeyboardInterrupt:
+    print('interrupted')
+"""
+
+
+@pytest.mark.parametrize('handler', ['default', 'monitor'])
+def test_sigint_inside_a_finaliser(handler):
+    """Issue 13, no traceback on any exit path: a SIGINT that arrives while a ``__del__`` runs
+    (rclpy's ``Future.__del__`` after each callback; once in ~50 signalled monitors), here
+    made certain by a finaliser that signals its own process.
+
+    The assumption the monitor's handler rests on, checked with Python's own: its
+    ``KeyboardInterrupt`` is printed as "Exception ignored in ..." and lost, and the loop goes
+    on.  ``commands.monitor.interrupt`` raises it once the finaliser has returned.
+    """
+    done = subprocess.run([sys.executable, '-c', _FINALISER_LOOP, handler], text=True,
+                          capture_output=True, timeout=30)
+    if handler == 'default':
+        assert 'Exception ignored' in done.stderr and 'not interrupted' in done.stdout, done
+    else:
+        assert (done.returncode, done.stdout, done.stderr) == (0, 'interrupted\n', '')
 
 
 def _signal_during_fill_flood(sig: signal.Signals, delay: float) -> tuple[int, str]:

@@ -7,15 +7,19 @@ colcon (``scripts/monitor``). ``--lifecycle`` runs the managed node
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import gc
 import math
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
-__all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'process_age', 'run']
+__all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'interrupt', 'process_age', 'run']
 
 HELP = 'run the live ROS 2 rollover monitor node'
 DESCRIPTION = (
@@ -113,6 +117,35 @@ def make_executor(kind: str) -> Any:
     return SingleThreadedExecutor()
 
 
+def interrupt(signum: int, frame: FrameType | None) -> None:
+    """SIGINT's Python handler: ``KeyboardInterrupt``, but never inside a finaliser.
+
+    rclpy's handler (installed by ``rclpy.init`` over this one) shuts the context down, wakes
+    the executors and hands the signal on here, where it must end whatever the main thread is
+    doing (the model build before the spin; the spin itself, which may wait without a timeout
+    once a lifecycle node is finalized).  Raised inside a ``__del__`` (rclpy's
+    ``Future.__del__`` runs after every callback) the exception would be printed as
+    "Exception ignored in ..." and lost, so there the interrupt is asked for again 1 ms later
+    from another thread (``_thread.interrupt_main``; from this one Python would run this
+    handler again at once, inside itself) and raised once the finaliser has returned.
+
+    Args:
+        signum: The signal number.
+        frame: The frame the main thread was executing.
+
+    Raises:
+        KeyboardInterrupt: Unless a frame on the stack is a ``__del__`` (or this handler).
+    """
+    while frame is not None:
+        if frame.f_code.co_name == '__del__' or frame.f_code is interrupt.__code__:
+            later = threading.Timer(0.001, _thread.interrupt_main, (signum,))
+            later.daemon = True
+            later.start()
+            return
+        frame = frame.f_back
+    raise KeyboardInterrupt
+
+
 def process_age() -> float:
     """Seconds since this process started (Linux ``/proc``; NaN elsewhere)."""
     try:
@@ -160,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
     from tank_slosh_ros.errors import ConfigError
     from tank_slosh_ros.ros.node import MonitorNode
 
+    signal.signal(signal.SIGINT, interrupt)       # before rclpy.init, which chains to it
     try:
         rclpy.init(args=['tank-slosh-monitor', '--ros-args', *ros_args])
     except RuntimeError as exc:  # rclpy's RCLError: malformed --ros-args
