@@ -18,7 +18,6 @@ same drive clean, where the compiled loop must take almost every sample; random 
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -298,9 +297,6 @@ def test_a_prediction_that_raises_is_taken_again_by_update_imu(short_drive):
         model['message']
 
 
-@pytest.mark.skipif(os.environ.get('NUMBA_DISABLE_JIT', '0') not in ('', '0'),
-                    reason='a NaN state is what the compiled kernels carry on with; run as '
-                           'Python (NUMBA_DISABLE_JIT) their math.floor(nan) raises first')
 def test_a_state_gone_non_finite_restarts_alike(short_drive, monkeypatch):
     """The liquid's state poisoned after the first sample (as a defect in a kernel would): the
     next sample, the compiled loop's, restarts the estimator as ``update_imu`` does."""

@@ -8,7 +8,6 @@ false roll wherever the IMU sits.
 """
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -319,9 +318,6 @@ def test_issue12_a_bag_with_frozen_imu_stamps_is_no_result(tmp_path, capsys):
     assert 'duplicate 499' in err[0]
 
 
-@pytest.mark.skipif(os.environ.get('NUMBA_DISABLE_JIT', '0') not in ('', '0'),
-                    reason='a NaN state is what the compiled kernels carry on with; run as '
-                           'Python (NUMBA_DISABLE_JIT) their math.floor(nan) raises first')
 def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, monkeypatch):
     """Self-check at the replay: a drive in which the estimator's state went non-finite (here
     made so after its first sample, the one ``update_imu`` takes itself: the replay's compiled

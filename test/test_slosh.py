@@ -755,3 +755,29 @@ def test_tank_specific_force_is_carried_to_each_compartment(two_compartments):
     w = tank_wrench(model, states, None, f, omega, reference=ref)
     x_force = sum(-c.mass * fx for c, fx in zip(model.compartments, local_fx, strict=True))
     assert w[0] == pytest.approx(x_force, rel=1e-6)
+
+
+@pytest.mark.parametrize('compiled', [True, False], ids=['compiled', 'python'])
+def test_path_tables_give_nan_at_a_non_finite_angle(compiled):
+    """``_kernels.path_eval`` / ``path_inertia`` on the unit circle's table: the spline's
+    values at finite angles (``sin θ``, ``-cos θ`` and their derivatives, to the quintic
+    spline's interpolation error on 256 cells, bounded by 1e-9), and all NaN at a NaN or
+    infinite angle, compiled and as plain Python (``NUMBA_DISABLE_JIT``; there
+    ``math.floor(nan)`` raised before the kernels tested the angle)."""
+    from tank_slosh_ros.physics import _kernels
+    from tank_slosh_ros.physics.slosh import _PeriodicCurve
+
+    n = 256
+    theta = -math.pi + 2.0 * math.pi * np.arange(n) / n
+    curve = _PeriodicCurve(np.sin(theta), -np.cos(theta))
+    table = curve._table
+    path_eval = _kernels.path_eval if compiled else _kernels.path_eval.py_func
+    inertia = _kernels.path_inertia if compiled else _kernels.path_inertia.py_func
+    for t in (-math.pi, -1.0, 0.0, 0.3, 3.0, 7.5):
+        got = path_eval(table, 0, t)
+        want = (math.sin(t), -math.cos(t), math.cos(t), math.sin(t), -math.sin(t), math.cos(t))
+        assert np.allclose(got, want, rtol=0.0, atol=1e-9), (t, got)
+        assert np.allclose(inertia(table, 0, t), (1.0, 0.0), rtol=0.0, atol=1e-12)
+    for t in (math.nan, math.inf, -math.inf):
+        assert all(math.isnan(v) for v in path_eval(table, 0, t)), t
+        assert all(math.isnan(v) for v in inertia(table, 0, t)), t

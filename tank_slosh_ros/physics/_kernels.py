@@ -91,17 +91,29 @@ RK_SAFETY, RK_MIN_FACTOR, RK_MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp
 # Paths
 # =============================================================================================
 @_jit_leaf
+def _cell(n, theta):
+    """Cell ``i`` of ``theta`` (rad) in a periodic table of ``n`` cells, offset ``x`` (rad).
+
+    The cells cover ``[-π, π)``; ``x`` is ``theta``'s distance from its cell's middle.  A
+    non-finite ``theta`` gives cell 0 and ``x = NaN``, so every value of the cell's
+    polynomial is NaN (the estimator's non-finite check then restarts it).  Without the test,
+    compiled code turns the NaN into an arbitrary integer and Python raises ``ValueError``.
+    """
+    h = 2.0 * math.pi / n
+    s = (theta + math.pi) * (1.0 / h)
+    if not math.isfinite(s):
+        return 0, math.nan
+    fi = math.floor(s)
+    return int(fi) % n, (s - fi - 0.5) * h
+
+
+@_jit_leaf
 def path_eval(cf, k, theta):
     """``(u, z, u', z', u'', z'')`` of curve ``k`` at ``theta`` (rad): m, m/rad, m/rad².
 
     The Horner evaluation of ``slosh._PeriodicCurve.eval`` on its coefficient table.
     """
-    n = cf.shape[1]
-    h = 2.0 * math.pi / n
-    s = (theta + math.pi) * (1.0 / h)
-    fi = math.floor(s)
-    x = (s - fi - 0.5) * h
-    i = int(fi) % n
+    i, x = _cell(cf.shape[1], theta)
     c = cf[k, i]
     a0, a1, a2, a3, a4, a5 = c[0, 0], c[0, 1], c[0, 2], c[0, 3], c[0, 4], c[0, 5]
     b0, b1, b2, b3, b4, b5 = c[1, 0], c[1, 1], c[1, 2], c[1, 3], c[1, 4], c[1, 5]
@@ -117,12 +129,8 @@ def path_eval(cf, k, theta):
 @_jit_leaf
 def path_inertia(cf, k, theta):
     """Kinetic-energy ratio ``I(θ)`` of curve ``k`` (third row of its table) and ``dI/dθ``."""
-    n = cf.shape[1]
-    h = 2.0 * math.pi / n
-    s = (theta + math.pi) * (1.0 / h)
-    fi = math.floor(s)
-    x = (s - fi - 0.5) * h
-    c = cf[k, int(fi) % n]
+    i, x = _cell(cf.shape[1], theta)
+    c = cf[k, i]
     a0, a1, a2, a3, a4, a5 = c[2, 0], c[2, 1], c[2, 2], c[2, 3], c[2, 4], c[2, 5]
     return (a0 + x * (a1 + x * (a2 + x * (a3 + x * (a4 + x * a5)))),
             a1 + x * (2.0 * a2 + x * (3.0 * a3 + x * (4.0 * a4 + x * 5.0 * a5))))
