@@ -771,8 +771,9 @@ def test_path_tables_give_nan_at_a_non_finite_angle(compiled):
     theta = -math.pi + 2.0 * math.pi * np.arange(n) / n
     curve = _PeriodicCurve(np.sin(theta), -np.cos(theta))
     table = curve._table
-    path_eval = _kernels.path_eval if compiled else _kernels.path_eval.py_func
-    inertia = _kernels.path_inertia if compiled else _kernels.path_inertia.py_func
+    path_eval, inertia = _kernels.path_eval, _kernels.path_inertia
+    if not compiled:        # the Python source (itself under NUMBA_DISABLE_JIT)
+        path_eval, inertia = (getattr(f, 'py_func', f) for f in (path_eval, inertia))
     for t in (-math.pi, -1.0, 0.0, 0.3, 3.0, 7.5):
         got = path_eval(table, 0, t)
         want = (math.sin(t), -math.cos(t), math.cos(t), math.sin(t), -math.sin(t), math.cos(t))
