@@ -16,16 +16,19 @@ cost in the same run.  CPU per message is the node process's user + system time 
 measured part divided by the messages sent (``/proc/<pid>/stat``), and of it the main
 thread's, the one that spins the executor (the rest is Fast DDS's threads).
 
-Targets (issue 4 part 5): lost < 1 %, latency p50 <= 1 ms, p99 <= 5 ms.
+Targets: lost < 1 %, latency p50 <= 1 ms, p99 <= 5 ms (issue 4 part 5); p50, p99 and CPU per
+message no worse than 1.2 x the relay's in the same run (issue 13), here the median of the
+rounds' ratios.
 
-Run: ``python -m benchmarks.bench_node [SECONDS]`` (default 10 s per node) from the repository
-root; ``make bench`` runs it with the others.
+Run: ``python -m benchmarks.bench_node [SECONDS [ROUNDS]]`` (default 10 s per node, 3 rounds)
+from the repository root; ``make bench`` runs it with the others.
 """
 
 from __future__ import annotations
 
 import os
 import random
+import statistics
 import subprocess
 import sys
 import threading
@@ -39,6 +42,8 @@ from tank_slosh_ros.commands.monitor import DEFAULT_EXECUTOR, EXECUTORS
 
 RATE = 1000.0
 SECONDS = 10.0
+ROUNDS = 3
+"""Rounds of the relay and each executor in turn (the figures: medians of the rounds)."""
 INPUT_DIVIDER = 20
 """Steering and speed at 1/20 of the IMU rate (50 Hz): the estimator predicts (10 Hz)."""
 WARMUP = 1.0
@@ -203,48 +208,82 @@ def _measure(command: list[str], seconds: float) -> dict[str, float]:
             'max': float(lat.max()) if lat.size else np.nan}
 
 
+def _ratio_text(ratios: list[float]) -> str:
+    """``median x (min-max)`` of per-round ratios."""
+    return (f'{statistics.median(ratios):.2f} x ({min(ratios):.2f}-{max(ratios):.2f} in '
+            f'{len(ratios)} rounds)')
+
+
 def main(argv: list[str] | None = None) -> list[Row]:
-    """Measure the relay and the monitor on each executor; ``argv`` may give the seconds per
-    node (default 10)."""
+    """Measure the relay and the monitor on each executor, ``ROUNDS`` times in turn; ``argv``
+    may give the seconds per node and run (default 10) and the rounds (default 3).
+
+    Each round runs the relay and then the monitor on each executor, so a round's ratios
+    compare measurements about ``3 x SECONDS`` apart; the headline figures are the median of
+    the rounds' ratios (one round disturbed by another job on this shared machine moves the
+    median little), with their range.
+    """
     seconds = float(argv[0]) if argv else SECONDS
+    rounds = int(argv[1]) if argv and len(argv) > 1 else ROUNDS
     python = sys.executable
-    results = {'relay': _measure([python, '-m', 'benchmarks.bench_node', 'relay'], seconds)}
+    commands = {'relay': [python, '-m', 'benchmarks.bench_node', 'relay']}
     for kind in EXECUTORS:
-        results[f'monitor {kind}'] = _measure(
-            [python, '-m', 'tank_slosh_ros.cli', 'monitor', '--executor', kind,
-             '--params-file', str(CONFIG)], seconds)
+        commands[f'monitor {kind}'] = [python, '-m', 'tank_slosh_ros.cli', 'monitor',
+                                       '--executor', kind, '--params-file', str(CONFIG)]
+    runs = [{name: _measure(command, seconds) for name, command in commands.items()}
+            for _ in range(rounds)]
 
     load = os.getloadavg()[0]
     print(f'{RATE:.0f} Hz Imu stream for {seconds:g} s into each node (after {WARMUP:g} s '
-          f'warm-up); latency = reception of slosh/wrench - Imu stamp; load average '
-          f'{load:.1f} on {os.cpu_count()} CPUs (the pipeline needs about one free core)')
-    print(f'{"node":<16} {"sent":>7} {"pub Hz":>8} {"lost %":>7} {"p50 ms":>7} {"p99 ms":>7} '
-          f'{"max ms":>7} {"CPU µs/msg":>10} {"of it main thread":>17}')
-    for name, r in results.items():
-        print(f'{name:<16} {r["sent"]:>7d} {r["rate"]:>8.0f} {100 * r["lost"]:>7.2f} '
-              f'{1e3 * r["p50"]:>7.2f} {1e3 * r["p99"]:>7.2f} {1e3 * r["max"]:>7.2f} '
-              f'{1e6 * r["cpu_per_msg"]:>10.0f} {1e6 * r["main_cpu_per_msg"]:>17.0f}')
+          f'warm-up), {rounds} rounds of the relay and each executor in turn; latency = '
+          f'reception of slosh/wrench - Imu stamp; load average {load:.1f} on '
+          f'{os.cpu_count()} CPUs (the pipeline needs about one free core)')
+    print(f'{"round":<6} {"node":<16} {"sent":>7} {"pub Hz":>8} {"lost %":>7} {"p50 ms":>7} '
+          f'{"p99 ms":>7} {"max ms":>7} {"CPU µs/msg":>10} {"of it main thread":>17}')
+    for k, results in enumerate(runs, 1):
+        for name, r in results.items():
+            print(f'{k:<6d} {name:<16} {r["sent"]:>7d} {r["rate"]:>8.0f} '
+                  f'{100 * r["lost"]:>7.2f} {1e3 * r["p50"]:>7.2f} {1e3 * r["p99"]:>7.2f} '
+                  f'{1e3 * r["max"]:>7.2f} {1e6 * r["cpu_per_msg"]:>10.0f} '
+                  f'{1e6 * r["main_cpu_per_msg"]:>17.0f}')
     print("(the relay runs on rclpy's SingleThreadedExecutor, the monitor on each executor of "
           "`tank-slosh monitor --executor`; the main thread spins the executor, the rest is "
           "Fast DDS's threads)")
-    relay, monitor = results['relay'], results[f'monitor {DEFAULT_EXECUTOR}']
+
+    def ratios(name: str, key: str, baseline: str = 'relay') -> list[float]:
+        return [r[name][key] / r[baseline][key] for r in runs]
+
+    def median(name: str, key: str) -> float:
+        return statistics.median(r[name][key] for r in runs)
+
+    default = f'monitor {DEFAULT_EXECUTOR}'
+    lost = max(r[default]['lost'] for r in runs)
     rows = [
-        Row('node', f'monitor at 1 kHz: messages lost (load {load:.1f})',
-            f'{100 * monitor["lost"]:.2f} %', f'relay {100 * relay["lost"]:.2f} %; target < 1 %'),
-        Row('node', 'monitor IMU-to-wrench latency p50', f'{1e3 * monitor["p50"]:.2f} ms',
-            f'relay {1e3 * relay["p50"]:.2f} ms; target <= 1.2 x the relay'),
-        Row('node', 'monitor IMU-to-wrench latency p99', f'{1e3 * monitor["p99"]:.2f} ms',
-            f'relay {1e3 * relay["p99"]:.2f} ms; target <= 1.2 x the relay'),
-        Row('node', 'monitor CPU per IMU message', f'{1e6 * monitor["cpu_per_msg"]:.0f} µs',
-            f'relay {1e6 * relay["cpu_per_msg"]:.0f} µs; 1000 µs = one core at 1 kHz'),
+        Row('node', f'monitor at 1 kHz: messages lost, worst round (load {load:.1f})',
+            f'{100 * lost:.2f} %',
+            f'relay {100 * max(r["relay"]["lost"] for r in runs):.2f} %; target < 1 %'),
     ]
+    def ms(seconds: float) -> str:
+        return f'{1e3 * seconds:.2f} ms'
+
+    def us(seconds: float) -> str:
+        return f'{1e6 * seconds:.0f} µs'
+
+    for key, what, text in (('p50', 'IMU-to-wrench latency p50', ms),
+                            ('p99', 'IMU-to-wrench latency p99', ms),
+                            ('cpu_per_msg', 'CPU per IMU message', us)):
+        rows.append(Row('node', f'monitor {what} / relay\'s, same round',
+                        _ratio_text(ratios(default, key)),
+                        f'medians {text(median(default, key))} against '
+                        f'{text(median("relay", key))}; target <= 1.2 x'))
     for kind in EXECUTORS:
         if kind != DEFAULT_EXECUTOR:
-            r = results[f'monitor {kind}']
+            name = f'monitor {kind}'
             rows.append(Row('node', f'monitor CPU per IMU message, --executor {kind}',
-                            f'{r["cpu_per_msg"] / monitor["cpu_per_msg"]:.2f} x',
-                            f'{1e6 * r["cpu_per_msg"]:.0f} µs against the default '
-                            f'{DEFAULT_EXECUTOR}\'s, same run'))
+                            _ratio_text(ratios(name, 'cpu_per_msg', default)),
+                            f'against the default {DEFAULT_EXECUTOR}\'s, same round'))
+            rows.append(Row('node', f'monitor latency p99, --executor {kind} / relay\'s',
+                            _ratio_text(ratios(name, 'p99')), 'same round'))
     return rows
 
 
