@@ -5,16 +5,17 @@ Two processes per measurement, on a ROS domain of their own: the node under test
 ``Imu`` into a ``WrenchStamped`` with the same stamp and does nothing else), and this process,
 which publishes a 1 kHz ``Imu`` stream (stamps = wall clock at publication) of a steady turn
 with steering and odometry at 50 Hz (so the monitor runs its 10 Hz forward prediction) from a
-thread, and receives ``slosh/wrench`` on ``LeanExecutor`` (``tank_slosh_ros.ros.executor``):
-the probe's own reception on rclpy's ``SingleThreadedExecutor`` (~0.5 ms of CPU a message,
-beside the 1 kHz publisher thread in this one process) added to the measured latency of both
-nodes (2026-12-15: p99 2.8-22.9 ms for the monitor and 3.0-5.8 ms for the relay in seven runs;
-2.2-2.7 and 2.5-3.7 ms in five with ``LeanExecutor``).  For each wrench the latency is the wall
-clock at reception minus its stamp, so it covers DDS both ways, both executors and, for the
-monitor, the estimator; the relay (on rclpy's standard executor) gives what rclpy and DDS alone
-cost in the same run.  CPU per message is the node process's user + system time over the
-measured part divided by the messages sent (``/proc/<pid>/stat``), and of it the main
-thread's, the one that spins the executor (the rest is Fast DDS's threads).
+thread, and receives ``slosh/wrench`` on rclpy's ``EventsExecutor`` (on the
+``SingleThreadedExecutor`` the probe's own reception, ~0.5 ms of CPU a message beside the 1 kHz
+publisher thread in this one process, added to the measured latency of both nodes: 2026-12-15,
+p99 2.8-22.9 ms for the monitor and 3.0-5.8 ms for the relay in seven runs). For each wrench the
+latency is the wall clock at reception minus its stamp, so it covers DDS both ways, both
+executors and, for the monitor, the estimator. The relay runs on rclpy's standard
+``SingleThreadedExecutor`` (``relay``: what rclpy and DDS alone cost, the baseline of the
+targets) and on the ``EventsExecutor`` (``relay events``: the same executor as the monitor's
+default). CPU per message is the node process's user + system time over the measured part
+divided by the messages sent (``/proc/<pid>/stat``), and of it the main thread's, the one that
+spins the executor (the rest is Fast DDS's threads).
 
 Targets: lost < 1 %, latency p50 <= 1 ms, p99 <= 5 ms (issue 4 part 5); p50, p99 and CPU per
 message no worse than 1.2 x the relay's in the same run (issue 13), here the median of the
@@ -38,12 +39,13 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._table import Row
-from tank_slosh_ros.commands.monitor import DEFAULT_EXECUTOR, EXECUTORS
+from tank_slosh_ros.ros.executor import DEFAULT_EXECUTOR, EXECUTORS
 
 RATE = 1000.0
 SECONDS = 10.0
 ROUNDS = 3
-"""Rounds of the relay and each executor in turn (the figures: medians of the rounds)."""
+"""Rounds of the relays and the monitor on each executor in turn (the figures: medians of the
+rounds)."""
 INPUT_DIVIDER = 20
 """Steering and speed at 1/20 of the IMU rate (50 Hz): the estimator predicts (10 Hz)."""
 WARMUP = 1.0
@@ -53,14 +55,16 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'tank_semitrailer.yaml'
 
 
-def relay_main() -> int:
-    """The baseline node: ``imu/data`` -> ``slosh/wrench`` (stamp copied), nothing else."""
+def relay_main(kind: str = 'single') -> int:
+    """The baseline node: ``imu/data`` -> ``slosh/wrench`` (stamp copied), nothing else, on
+    the executor ``kind`` (``tank_slosh_ros.ros.executor.EXECUTORS``)."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from sensor_msgs.msg import Imu
 
+    from tank_slosh_ros.ros.executor import make_executor, spin
     from tank_slosh_ros.ros.qos import IMU_QOS, OUTPUT_QOS
 
     rclpy.init()
@@ -75,13 +79,14 @@ def relay_main() -> int:
         pub.publish(out)
 
     node.create_subscription(Imu, 'imu/data', relay, IMU_QOS)
-    executor = SingleThreadedExecutor()
+    executor = make_executor(kind)
     executor.add_node(node)
     try:
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -112,7 +117,7 @@ def _measure(command: list[str], seconds: float) -> dict[str, float]:
     from sensor_msgs.msg import Imu
     from std_msgs.msg import Float64
 
-    from tank_slosh_ros.ros.executor import LeanExecutor
+    from tank_slosh_ros.ros.executor import make_executor
 
     # 215..232: above Linux's ephemeral ports for Fast DDS, and away from the tests' 1..101.
     domain = random.Random(os.getpid() ^ time.monotonic_ns()).randint(215, 232)
@@ -122,7 +127,7 @@ def _measure(command: list[str], seconds: float) -> dict[str, float]:
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     node = Node('bench_probe', context=context)
-    executor = LeanExecutor(context=context)
+    executor = make_executor('events', context=context)
     executor.add_node(node)
     arrivals: dict[int, float] = {}
 
@@ -226,7 +231,8 @@ def main(argv: list[str] | None = None) -> list[Row]:
     seconds = float(argv[0]) if argv else SECONDS
     rounds = int(argv[1]) if argv and len(argv) > 1 else ROUNDS
     python = sys.executable
-    commands = {'relay': [python, '-m', 'benchmarks.bench_node', 'relay']}
+    relay = [python, '-m', 'benchmarks.bench_node', 'relay']
+    commands = {'relay': relay, 'relay events': [*relay, 'events']}
     for kind in EXECUTORS:
         commands[f'monitor {kind}'] = [python, '-m', 'tank_slosh_ros.cli', 'monitor',
                                        '--executor', kind, '--params-file', str(CONFIG)]
@@ -235,7 +241,7 @@ def main(argv: list[str] | None = None) -> list[Row]:
 
     load = os.getloadavg()[0]
     print(f'{RATE:.0f} Hz Imu stream for {seconds:g} s into each node (after {WARMUP:g} s '
-          f'warm-up), {rounds} rounds of the relay and each executor in turn; latency = '
+          f'warm-up), {rounds} rounds of the relays and each executor in turn; latency = '
           f'reception of slosh/wrench - Imu stamp; load average {load:.1f} on '
           f'{os.cpu_count()} CPUs (the pipeline needs about one free core)')
     print(f'{"round":<6} {"node":<16} {"sent":>7} {"pub Hz":>8} {"lost %":>7} {"p50 ms":>7} '
@@ -246,9 +252,9 @@ def main(argv: list[str] | None = None) -> list[Row]:
                   f'{100 * r["lost"]:>7.2f} {1e3 * r["p50"]:>7.2f} {1e3 * r["p99"]:>7.2f} '
                   f'{1e3 * r["max"]:>7.2f} {1e6 * r["cpu_per_msg"]:>10.0f} '
                   f'{1e6 * r["main_cpu_per_msg"]:>17.0f}')
-    print("(the relay runs on rclpy's SingleThreadedExecutor, the monitor on each executor of "
-          "`tank-slosh monitor --executor`; the main thread spins the executor, the rest is "
-          "Fast DDS's threads)")
+    print("(relay: on rclpy's SingleThreadedExecutor, relay events: on its EventsExecutor; the "
+          "monitor on each executor of `tank-slosh monitor --executor`; the main thread spins "
+          "the executor, the rest is Fast DDS's threads)")
 
     def ratios(name: str, key: str, baseline: str = 'relay') -> list[float]:
         return [r[name][key] / r[baseline][key] for r in runs]
@@ -276,6 +282,12 @@ def main(argv: list[str] | None = None) -> list[Row]:
                         _ratio_text(ratios(default, key)),
                         f'medians {text(median(default, key))} against '
                         f'{text(median("relay", key))}; target <= 1.2 x'))
+    for key, what, text in (('p99', 'IMU-to-wrench latency p99', ms),
+                            ('cpu_per_msg', 'CPU per IMU message', us)):
+        rows.append(Row('node', f'monitor {what} / relay events\'s, same round',
+                        _ratio_text(ratios(default, key, 'relay events')),
+                        f'medians {text(median(default, key))} against '
+                        f'{text(median("relay events", key))}; both on the EventsExecutor'))
     for kind in EXECUTORS:
         if kind != DEFAULT_EXECUTOR:
             name = f'monitor {kind}'
@@ -289,5 +301,5 @@ def main(argv: list[str] | None = None) -> list[Row]:
 
 if __name__ == '__main__':
     if sys.argv[1:2] == ['relay']:
-        sys.exit(relay_main())
+        sys.exit(relay_main(*sys.argv[2:3]))
     main(sys.argv[1:])

@@ -1,8 +1,8 @@
-"""``LeanExecutor``: the monitor's parameter services, timers and shutdown on it, and the rclpy
-executor semantics it must keep (tasks, coroutines, guard conditions, entities that come and go).
+"""The executors ``tank-slosh monitor`` spins the node on (``tank_slosh_ros.ros.executor``):
+the monitor's parameter services, timers, sim time and shutdown on each, an idle spin that
+stays idle, and the properties of rclpy's ``EventsExecutor`` the monitor relies on.
 
-The other ``test_node*.py`` modules run the node on rclpy's ``SingleThreadedExecutor``, the
-default of ``tank-slosh monitor``.
+The other ``test_node*.py`` modules run the node on the default, the ``EventsExecutor``.
 """
 
 from __future__ import annotations
@@ -13,55 +13,23 @@ from collections.abc import Iterator
 
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
-from test_node_harness import Harness, free_domain, imu_msg, values
+from test_node_harness import Harness, imu_msg, values
 
 from tank_slosh_ros.ros.conversions import seconds_to_time
-from tank_slosh_ros.ros.executor import LeanExecutor
+from tank_slosh_ros.ros.executor import EXECUTORS, SPIN_TIMEOUT, make_executor, spin
 
 
-@pytest.fixture
-def harness() -> Iterator[Harness]:
-    h = Harness(executor=LeanExecutor)
+@pytest.fixture(params=EXECUTORS)
+def harness(request) -> Iterator[Harness]:
+    h = Harness(executor=request.param)
     yield h
     h.close()
-
-
-class _Bare:
-    """A context, a node and a ``LeanExecutor`` for the executor-only tests."""
-
-    def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=free_domain())
-        self.node = Node('lean_test', context=self.context)
-        self.executor = LeanExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, done, timeout: float = 5.0) -> bool:
-        end = time.monotonic() + timeout
-        while not done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-        return done()
-
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-
-
-@pytest.fixture
-def bare() -> Iterator[_Bare]:
-    b = _Bare()
-    yield b
-    b.close()
 
 
 # -- the monitor on it ----------------------------------------------------------------------
@@ -113,7 +81,8 @@ def test_timers_recreated_at_run_time_are_served(harness):
 
 
 def test_use_sim_time_switched_on_at_run_time(harness):
-    """The /clock subscription that rclpy adds then is waited on (the wait set is rebuilt)."""
+    """The /clock subscription that rclpy adds then is served (the wait set is rebuilt; the
+    events executor registers a listener on it)."""
     harness.stream(1.0, 1.1, 100.0)  # the wait set is built (and used) before the switch
     assert harness.node.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
     pub = harness.probe.create_publisher(Clock, '/clock', QoSProfile(depth=10))
@@ -123,18 +92,25 @@ def test_use_sim_time_switched_on_at_run_time(harness):
         lambda: harness.node.get_clock().now().nanoseconds == 1_234_500_000_000)
 
 
-def test_context_shutdown_from_another_thread_ends_spin():
-    """What SIGINT/SIGTERM do (rclpy's handler shuts the context down): spin raises
-    ExternalShutdownException at once."""
-    h = Harness()
+@pytest.mark.parametrize('kind', EXECUTORS)
+def test_spin_idles_and_ends_on_context_shutdown(kind):
+    """What SIGINT/SIGTERM do (rclpy's handler shuts the context down): ``spin`` raises
+    ExternalShutdownException soon after; and until then an idle node costs next to no CPU
+    (``EventsExecutor.spin()`` itself would take a whole core and never end)."""
+    h = Harness(executor=kind)
     try:
-        timer = threading.Timer(0.3, rclpy.shutdown, kwargs={'context': h.context})
+        delay = 2.0
+        timer = threading.Timer(delay, rclpy.shutdown, kwargs={'context': h.context})
+        start, cpu = time.monotonic(), time.process_time()
         timer.start()
-        start = time.monotonic()
         with pytest.raises(ExternalShutdownException):
-            h.executor.spin()
-        assert time.monotonic() - start < 2.0
+            spin(h.executor)
+        elapsed, used = time.monotonic() - start, time.process_time() - cpu
         timer.join()
+        # Ends: the shutdown wakes the executor (5 s: ros2 launch's sigterm_timeout).
+        assert elapsed < delay + 5.0
+        # Idle: the node's 1 Hz status and stale check, DDS's threads; a busy wait is ~1.0.
+        assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of spin'
     finally:
         h.executor.shutdown(timeout_sec=1.0)
         h.node.destroy_node()
@@ -142,194 +118,39 @@ def test_context_shutdown_from_another_thread_ends_spin():
         rclpy.try_shutdown(context=h.context)
 
 
-def test_wait_set_is_kept_while_only_messages_arrive(harness, monkeypatch):
-    """The per-message saving: no rebuild of the wait set while the entities stay the same."""
-    rebuilds = []
-    original = LeanExecutor._rebuild
-
-    def counted(self):
-        rebuilds.append(1)
-        return original(self)
-
-    monkeypatch.setattr(LeanExecutor, '_rebuild', counted)
-    harness.stream(1.0, 1.5, 100.0, speed=10.0)
-    assert len(harness.got['slosh/wrench']) == 50
-    assert len(rebuilds) <= 1  # at most the one after the harness's own set-up
-
-
-# -- rclpy semantics kept -------------------------------------------------------------------
-def test_executor_shutdown_from_another_thread_ends_spin(bare):
-    bare.node.create_timer(0.01, lambda: None)
-    thread = threading.Thread(target=bare.executor.spin)
-    thread.start()
-    time.sleep(0.2)
-    assert bare.executor.shutdown(timeout_sec=2.0)
-    thread.join(timeout=2.0)
-    assert not thread.is_alive()
-
-
-def test_plain_and_coroutine_callbacks(bare):
-    """A plain callback runs directly, a coroutine one through a Task that awaits a future."""
-    node, plain, awaited = bare.node, [], []
-    gate = Future()
-
-    async def coroutine_callback(msg: Float64) -> None:
-        await gate
-        awaited.append(msg.data)
-
-    pub = node.create_publisher(Float64, 'x', 10)
-    node.create_subscription(Float64, 'x', lambda m: plain.append(m.data), 10)
-    node.create_subscription(Float64, 'x', coroutine_callback, 10)
-    assert bare.spin_until(lambda: pub.get_subscription_count() == 2)
-    pub.publish(Float64(data=1.5))
-    assert bare.spin_until(lambda: plain == [1.5])
-    bare.spin_until(lambda: False, 0.2)
-    assert awaited == []  # suspended on the gate; the executor goes on
-    gate.set_result(None)
-    assert bare.spin_until(lambda: awaited == [1.5])
-    task = bare.executor.create_task(lambda: 42)
-    assert bare.spin_until(task.done) and task.result() == 42
-
-
-def test_guard_condition_and_timer_created_in_a_callback(bare):
-    node, fired = bare.node, []
-    guard = node.create_guard_condition(lambda: fired.append('guard'))
-
-    def once() -> None:
-        first.cancel()  # not destroyed: only the creation below tells the executor
-        node.create_timer(0.01, lambda: fired.append('second'))
-        fired.append('first')
-
-    first = node.create_timer(0.01, once)
-    assert bare.spin_until(lambda: 'second' in fired)
-    assert fired.count('first') == 1
-    guard.trigger()
-    assert bare.spin_until(lambda: 'guard' in fired)
-    bare.spin_until(lambda: False, 0.1)
-    assert fired.count('guard') == 1
-    node.destroy_timer(first)
-    assert bare.spin_until(lambda: fired.count('second') >= 15)  # still served after it
-
-
-def test_subscription_destroyed_by_an_earlier_callback(bare):
-    node, got = bare.node, []
-    pub = node.create_publisher(Float64, 'y', 10)
-    sub = node.create_subscription(Float64, 'y', got.append, 10)
-    assert bare.spin_until(lambda: pub.get_subscription_count() == 1)
-    node.create_timer(0.01, lambda: node.destroy_subscription(sub))
-    for _ in range(20):
-        pub.publish(Float64(data=1.0))
-    bare.spin_until(lambda: False, 0.3)  # no InvalidHandle escapes
-    assert sub not in list(node.subscriptions)
-
-
-@pytest.mark.parametrize('batch', [1, 4])
-def test_batch_takes_the_queued_messages_in_one_wait(bare, batch):
-    executor = LeanExecutor(context=bare.context, batch=batch)
-    node, got = Node('batch', context=bare.context), []
+# -- rclpy's EventsExecutor as the monitor relies on it ----------------------------------------
+def test_events_executor_as_the_monitor_uses_it():
+    """The ``EventsExecutor`` (``rclpy.experimental``, rclpy 7.1) properties named in
+    ``ros/executor.py``.  A failure names the one that broke."""
+    h = Harness(executor='events')
     try:
-        executor.add_node(node)
-        pub = node.create_publisher(Float64, 'z', 10)
-        node.create_subscription(Float64, 'z', got.append, 10)
-        end = time.monotonic() + 5.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
-        for k in range(6):
-            pub.publish(Float64(data=float(k)))
-        time.sleep(0.2)  # all six delivered to the subscription's queue
-        executor.spin_once(timeout_sec=1.0)
-        assert [m.data for m in got] == [float(k) for k in range(batch)]
-        end = time.monotonic() + 5.0
-        while len(got) < 6 and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
-        assert [m.data for m in got] == [float(k) for k in range(6)]
+        # The node creates no guard condition (the EventsExecutor refuses them).
+        assert not list(h.node.guards), 'the monitor node has a guard condition'
+        guard = h.probe.create_guard_condition(lambda: None)
+        with pytest.raises(RuntimeError, match='Guard conditions not supported'):
+            h.executor.spin_once(timeout_sec=0.05)
+        h.probe.destroy_guard_condition(guard)
+        # A callback of (*args) (the node's guarded timers) is called with no argument.
+        got = []
+        timer = h.probe.create_timer(0.01, lambda *args: got.append(args))
+        assert h.spin_until(lambda: len(got) >= 3)
+        assert set(got) == {()}, got
+        h.probe.destroy_timer(timer)
+        # spin_until_future_complete with a timeout returns at its timeout, idle, and at once
+        # when the future completes.
+        start, cpu = time.monotonic(), time.process_time()
+        h.executor.spin_until_future_complete(Future(), timeout_sec=SPIN_TIMEOUT)
+        elapsed, used = time.monotonic() - start, time.process_time() - cpu
+        assert elapsed >= 0.9 * SPIN_TIMEOUT
+        assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of waiting'
+        done = Future()
+        threading.Timer(0.1, done.set_result, (7,)).start()
+        h.executor.spin_until_future_complete(done, timeout_sec=30.0)
+        assert done.result() == 7
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-    with pytest.raises(ValueError, match='at least 1'):
-        LeanExecutor(context=bare.context, batch=0)
+        h.close()
 
 
-def test_callback_exception_reaches_spin_once(bare):
-    def boom() -> None:
-        raise ValueError('from the callback')
-
-    bare.node.create_timer(0.01, boom)
-    with pytest.raises(ValueError, match='from the callback'):
-        bare.spin_until(lambda: False, 2.0)
-
-
-def test_spin_until_future_complete_times_out(bare):
-    future = Future()
-    start = time.monotonic()
-    bare.executor.spin_until_future_complete(future, timeout_sec=0.2)
-    assert not future.done()
-    assert 0.15 < time.monotonic() - start < 1.5
-    threading.Timer(0.1, future.set_result, args=(7,)).start()
-    bare.executor.spin_until_future_complete(future, timeout_sec=5.0)
-    assert future.result() == 7
-
-
-# -- the rclpy internals it is built on -------------------------------------------------------
-def test_rclpy_internals_that_lean_executor_relies_on():
-    """Each private rclpy name ``LeanExecutor`` uses, as of rclpy 7.1 (Jazzy; fenced below 8 in
-    ``requirements-ros.txt``).  A failure names the assumption that broke: the node still runs
-    on the default ``--executor single`` (rclpy's own), and ``ros/executor.py`` needs porting
-    before ``--executor lean`` can be offered again."""
-    import inspect
-
-    from rclpy.executors import Executor
-    from rclpy.guard_condition import GuardCondition
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    from rclpy.subscription import Subscription
-
-    broken = []
-
-    def expect(what: str, ok) -> None:
-        try:
-            if not ok():
-                broken.append(what)
-        except Exception as exc:  # an attribute gone, a signature changed
-            broken.append(f'{what} ({type(exc).__name__}: {exc})')
-
-    for name in ('add_subscription', 'add_timer', 'add_client', 'add_service',
-                 'add_guard_condition', 'clear_entities', 'wait', 'get_ready_entities'):
-        expect(f'_rclpy.WaitSet.{name}', lambda n=name: callable(getattr(_rclpy.WaitSet, n)))
-    expect('_rclpy.RCLError is an exception',
-           lambda: issubclass(_rclpy.RCLError, Exception))
-    expect('Executor._make_handler(entity, node, take_from_wait_list)',
-           lambda: list(inspect.signature(Executor._make_handler).parameters)[1:4]
-           == ['entity', 'node', 'take_from_wait_list'])
-    expect('Executor._take_timer(tmr)',
-           lambda: list(inspect.signature(Executor._take_timer).parameters)[1:] == ['tmr'])
-    expect('Subscription.CallbackType.MessageOnly',
-           lambda: Subscription.CallbackType.MessageOnly is not None)
-    context = Context()
-    rclpy.init(context=context, domain_id=free_domain())
-    try:
-        executor = Executor(context=context)
-        for name in ('_tasks', '_tasks_lock', '_context', '_is_shutdown', '_guard',
-                     '_sigint_gc'):
-            expect(f'Executor().{name}', lambda n=name: hasattr(executor, n))
-        expect('Executor()._tasks is a list', lambda: isinstance(executor._tasks, list))
-        expect('Executor()._guard is a GuardCondition',
-               lambda: isinstance(executor._guard, GuardCondition))
-        node = Node('internals', context=context)
-        sub = node.create_subscription(Float64, 'x', lambda m: None, 1)
-        timer = node.create_timer(1.0, lambda: None)
-        guard = node.create_guard_condition(lambda: None)
-        expect('Subscription._callback_type', lambda: sub._callback_type
-               is Subscription.CallbackType.MessageOnly)
-        expect('Subscription.handle.pointer is an int',
-               lambda: isinstance(sub.handle.pointer, int))
-        expect('Subscription.handle.take_message(msg_type, raw)',
-               lambda: callable(sub.handle.take_message))
-        expect('Timer.handle.call_timer', lambda: callable(timer.handle.call_timer))
-        expect('GuardCondition._executor_triggered is a bool',
-               lambda: isinstance(guard._executor_triggered, bool))
-        expect('Context.handle enters', lambda: hasattr(context.handle, '__enter__'))
-        node.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-    finally:
-        rclpy.try_shutdown(context=context)
-    assert not broken, f'rclpy internals that LeanExecutor relies on changed: {broken}'
+def test_make_executor_refuses_an_unknown_kind():
+    with pytest.raises(ValueError, match="unknown executor 'lean'"):
+        make_executor('lean')

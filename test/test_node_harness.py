@@ -2,8 +2,8 @@
 
 Each ``Harness`` owns a private ``rclpy.context.Context`` on its own ROS domain, the node under
 test and a probe node on one single-threaded executor (docs/design_notes.md §7, trap 9) — by
-default rclpy's ``SingleThreadedExecutor``, which ``tank-slosh monitor`` spins the node on
-(``test_node_executor.py`` runs it on ``LeanExecutor``) — with bounded spin loops.  No tests
+default the one ``tank-slosh monitor`` spins the node on, rclpy's ``EventsExecutor``
+(``test_node_executor.py`` runs some tests on each choice) — with bounded spin loops.  No tests
 here: the ``test_node*.py`` modules use it.
 """
 
@@ -34,11 +34,10 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
-from tank_slosh_ros.commands.monitor import EXECUTOR_BATCH
 from tank_slosh_ros.config import read_parameter_file
 from tank_slosh_ros.estimator import ImuSample
 from tank_slosh_ros.ros.conversions import seconds_to_time
-from tank_slosh_ros.ros.executor import LeanExecutor
+from tank_slosh_ros.ros.executor import DEFAULT_EXECUTOR, make_executor
 from tank_slosh_ros.ros.node import MonitorNode
 from tank_slosh_ros.ros.qos import STATUS_QOS
 
@@ -144,15 +143,14 @@ class Harness:
         prefix: Namespace-like prefix of the probe's topic names.
         discover_imu: Wait until the node subscribes to the probe's ``imu/data`` (not when
             it is remapped away).
-        executor: The executor class both nodes are spun on (a ``LeanExecutor`` gets the
-            monitor's ``batch``).
+        executor: The ``tank-slosh monitor --executor`` choice both nodes are spun on.
     """
 
     def __init__(self, params: Mapping[str, Any] | None = None, *,
                  config: Path | None = CONFIG, cli_args: list[str] | None = None,
                  use_sim_time: bool = False, prefix: str = '',
                  discover_imu: bool = True,
-                 executor: type[Executor] = SingleThreadedExecutor) -> None:
+                 executor: str = DEFAULT_EXECUTOR) -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=free_domain())
         values = dict(file_parameters(config)) if config is not None else {}
@@ -169,8 +167,7 @@ class Harness:
             rclpy.shutdown(context=self.context)
             raise
         self.probe = Node('probe', context=self.context)
-        self.executor = (LeanExecutor(context=self.context, batch=EXECUTOR_BATCH)
-                         if executor is LeanExecutor else executor(context=self.context))
+        self.executor = make_executor(executor, context=self.context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
         self.got: dict[str, list] = defaultdict(list)

@@ -17,7 +17,8 @@ import sys
 import threading
 from pathlib import Path
 from types import FrameType
-from typing import Any
+
+from tank_slosh_ros.ros.executor import DEFAULT_EXECUTOR, EXECUTORS, spin_events
 
 __all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'interrupt', 'process_age', 'run']
 
@@ -33,15 +34,6 @@ DESCRIPTION = (
     'exits with status 0.')
 
 DEFAULT_CONFIG = 'tank_semitrailer.yaml'
-EXECUTOR_BATCH = 10
-"""Messages the executor takes from a subscription per wait (``LeanExecutor``'s ``batch``): a
-backlog of IMU samples after a stall (a prediction, a marker array) drains without a wait per
-sample, and a timer waits for at most 10 samples' processing (~3 ms)."""
-EXECUTORS = ('single', 'lean')
-"""``--executor`` choices.  rclpy's ``EventsExecutor`` (``rclpy.experimental``, Jazzy) is not
-one: here it spins at 100 % of a core even for a bare node with nothing to do, and does not
-end on SIGTERM."""
-DEFAULT_EXECUTOR = 'single'
 _ROS_STANDARD = frozenset({'use_sim_time', 'start_type_description_service'})
 
 
@@ -51,10 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='ROS 2 parameter file of the vehicle (default: the shipped '
                              f'{DEFAULT_CONFIG})')
     parser.add_argument('--executor', choices=EXECUTORS, default=DEFAULT_EXECUTOR,
-                        help="the executor that spins the node: single (rclpy's "
-                             'SingleThreadedExecutor) or lean '
-                             '(tank_slosh_ros.ros.executor.LeanExecutor, built on rclpy '
-                             f'internals) (default: {DEFAULT_EXECUTOR})')
+                        help="the rclpy executor that spins the node: events (rclpy's "
+                             'EventsExecutor, rclpy.experimental) or single '
+                             f"(SingleThreadedExecutor) (default: {DEFAULT_EXECUTOR})")
     parser.add_argument('--lifecycle', type=_flag, nargs='?', const=True, default=False,
                         metavar='BOOL',
                         help='run the managed (lifecycle) node: it waits unconfigured for '
@@ -106,37 +97,35 @@ def check_parameter_file(path: Path) -> None:
                           + (f' (known: {", ".join(near)})' if near else ''))
 
 
-def make_executor(kind: str) -> Any:
-    """A new executor of ``kind`` (one of ``EXECUTORS``) on the default context."""
-    if kind == 'lean':
-        from tank_slosh_ros.ros.executor import LeanExecutor
-
-        return LeanExecutor(batch=EXECUTOR_BATCH)
-    from rclpy.executors import SingleThreadedExecutor
-
-    return SingleThreadedExecutor()
-
-
 def interrupt(signum: int, frame: FrameType | None) -> None:
-    """SIGINT's Python handler: ``KeyboardInterrupt``, but never inside a finaliser.
+    """SIGINT's Python handler: ``KeyboardInterrupt``, except in a finaliser or an events spin.
 
     rclpy's handler (installed by ``rclpy.init`` over this one) shuts the context down, wakes
     the executors and hands the signal on here, where it must end whatever the main thread is
-    doing (the model build before the spin; the spin itself, which may wait without a timeout
-    once a lifecycle node is finalized).  Raised inside a ``__del__`` (rclpy's
-    ``Future.__del__`` runs after every callback) the exception would be printed as
-    "Exception ignored in ..." and lost, so there the interrupt is asked for again 1 ms later
-    from another thread (``_thread.interrupt_main``; from this one Python would run this
-    handler again at once, inside itself) and raised once the finaliser has returned.
+    doing (the model build before the spin; a ``SingleThreadedExecutor``'s spin, which may wait
+    without a timeout once a lifecycle node is finalized).  Two places must not see the
+    exception:
+
+    - inside a ``__del__`` (rclpy's ``Future.__del__`` runs after every callback) Python would
+      print it as "Exception ignored in ..." and drop it, so there the interrupt is asked for
+      again 1 ms later from another thread (``_thread.interrupt_main``; from this one Python
+      would run this handler again at once, inside itself) and raised once the finaliser has
+      returned;
+    - under ``ros.executor.spin_events`` (a callback the ``EventsExecutor`` runs, or its loop)
+      the executor would log it FATAL to rosout, whose context is gone; there nothing is
+      raised, since the context's shutdown ends that spin by itself
+      (``ExternalShutdownException``).
 
     Args:
         signum: The signal number.
         frame: The frame the main thread was executing.
 
     Raises:
-        KeyboardInterrupt: Unless a frame on the stack is a ``__del__`` (or this handler).
+        KeyboardInterrupt: Unless a frame on the stack is one of those above.
     """
     while frame is not None:
+        if frame.f_code is spin_events.__code__:
+            return
         if frame.f_code.co_name == '__del__' or frame.f_code is interrupt.__code__:
             later = threading.Timer(0.001, _thread.interrupt_main, (signum,))
             later.daemon = True
@@ -159,7 +148,7 @@ def process_age() -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Spin the node on the ``--executor`` (single-threaded) until shutdown; return 0.
+    """Spin the node on the ``--executor`` until shutdown; return 0.
 
     Raises:
         ConfigError: If the parameters do not describe a valid vehicle (exit status 2).
@@ -191,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from tank_slosh_ros.errors import ConfigError
+    from tank_slosh_ros.ros.executor import make_executor, spin
     from tank_slosh_ros.ros.node import MonitorNode
 
     signal.signal(signal.SIGINT, interrupt)       # before rclpy.init, which chains to it
@@ -229,13 +219,12 @@ def run(args: argparse.Namespace) -> int:
         else:
             node.get_logger().info(f'ready: subscribed {process_age():.1f} s after the process '
                                    f'started (imports, model build, kernel warm-up)')
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
         # rclpy's RCLError when SIGINT/SIGTERM shut the context down during an rcl call ("the
-        # given context is not valid"; LeanExecutor turns those of its own wait into
-        # ExternalShutdownException): the same clean shutdown.
+        # given context is not valid"): the same clean shutdown.
         if rclpy.ok():
             raise
     finally:

@@ -9,5 +9,6 @@ Everything here imports rclpy and the message packages; the estimator it adapts
 - ``markers``: the RViz ``MarkerArray`` of the tank and its liquid;
 - ``parameters``: parameter declaration from ``tank_slosh_ros.config.PARAMETERS`` and
   run-time validation;
-- ``node``: ``MonitorNode``, the node ``tank_slosh_monitor``.
+- ``node``: ``MonitorNode``, the node ``tank_slosh_monitor``;
+- ``executor``: the rclpy executors ``tank-slosh monitor`` spins it on, and the spin loop.
 """

@@ -35,8 +35,9 @@ a message of another layout goes through rclpy's deserialiser, and bytes neither
 a counted, logged ``imu`` error), and ``slosh/wrench``, ``rollover/ltr``, ``rollover/ttr``
 and ``rollover/state`` are published as serialized bytes (``conv.OutputBytes``,
 ``conv.float64_bytes``).
-``tank-slosh monitor`` spins the node on rclpy's ``SingleThreadedExecutor`` (``--executor lean``:
-``tank_slosh_ros/ros/executor.py``, which calls these callbacks without rclpy's ``Task``).
+``tank-slosh monitor`` spins the node on rclpy's ``EventsExecutor`` (``--executor single``: its
+``SingleThreadedExecutor``; ``tank_slosh_ros/ros/executor.py``); the node creates no guard
+condition, which the ``EventsExecutor`` would refuse.
 
 Robustness: every callback is guarded.  An exception is caught, counted per input, shown in
 ``/diagnostics`` and logged at most every ``LOG_THROTTLE`` s per input; the node carries on.
