@@ -7,6 +7,7 @@ The other ``test_node*.py`` modules run the node on the default, the ``EventsExe
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Iterator
@@ -94,17 +95,19 @@ def test_use_sim_time_switched_on_at_run_time(harness):
 
 @pytest.mark.parametrize('kind', EXECUTORS)
 def test_spin_idles_and_ends_on_context_shutdown(kind):
-    """What SIGINT/SIGTERM do (rclpy's handler shuts the context down): ``spin`` raises
-    ExternalShutdownException soon after; and until then an idle node costs next to no CPU
-    (``EventsExecutor.spin()`` itself would take a whole core and never end)."""
+    """What SIGINT/SIGTERM do (rclpy's handler shuts the context down): ``spin`` ends soon
+    after (ExternalShutdownException, or a return from the single executor's loop); and until
+    then an idle node costs next to no CPU (``EventsExecutor.spin()`` itself would take a whole
+    core and never end)."""
     h = Harness(executor=kind)
     try:
         delay = 2.0
         timer = threading.Timer(delay, rclpy.shutdown, kwargs={'context': h.context})
         start, cpu = time.monotonic(), time.process_time()
         timer.start()
-        with pytest.raises(ExternalShutdownException):
+        with contextlib.suppress(ExternalShutdownException):  # single may just return
             spin(h.executor)
+        assert not h.context.ok()
         elapsed, used = time.monotonic() - start, time.process_time() - cpu
         timer.join()
         # Ends: the shutdown wakes the executor (5 s: ros2 launch's sigterm_timeout).

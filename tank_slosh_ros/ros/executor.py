@@ -66,6 +66,9 @@ def make_executor(kind: str, *, context: Context | None = None) -> Any:
 def spin(executor: Any) -> None:
     """Spin ``executor`` (from ``make_executor``) until its context is shut down.
 
+    A ``SingleThreadedExecutor`` returns or raises then (it returns if the shutdown came
+    between two of its waits, as rclpy's ``Executor.spin`` does); an ``EventsExecutor`` raises.
+
     Raises:
         ExternalShutdownException: When the context is shut down (SIGINT, SIGTERM).
 
