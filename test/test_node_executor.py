@@ -103,16 +103,17 @@ def test_spin_idles_and_ends_on_context_shutdown(kind):
     try:
         delay = 2.0
         timer = threading.Timer(delay, rclpy.shutdown, kwargs={'context': h.context})
-        start, cpu = time.monotonic(), time.process_time()
+        start, cpu = time.monotonic(), time.thread_time()
         timer.start()
         with contextlib.suppress(ExternalShutdownException):  # single may just return
             spin(h.executor)
         assert not h.context.ok()
-        elapsed, used = time.monotonic() - start, time.process_time() - cpu
+        elapsed, used = time.monotonic() - start, time.thread_time() - cpu
         timer.join()
         # Ends: the shutdown wakes the executor (5 s: ros2 launch's sigterm_timeout).
         assert elapsed < delay + 5.0
-        # Idle: the node's 1 Hz status and stale check, DDS's threads; a busy wait is ~1.0.
+        # Idle: this (the spinning) thread runs the node's 1 Hz status and stale check; a busy
+        # wait is ~1.0 (DDS's and other tests' threads are not counted).
         assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of spin'
     finally:
         h.executor.shutdown(timeout_sec=1.0)
@@ -131,7 +132,10 @@ def test_events_executor_as_the_monitor_uses_it():
         assert not list(h.node.guards), 'the monitor node has a guard condition'
         guard = h.probe.create_guard_condition(lambda: None)
         with pytest.raises(RuntimeError, match='Guard conditions not supported'):
-            h.executor.spin_once(timeout_sec=0.05)
+            # spin_once ends after the first user callback: the node's timers may come
+            # before the entity update that finds the guard.
+            for _ in range(200):
+                h.executor.spin_once(timeout_sec=0.05)
         h.probe.destroy_guard_condition(guard)
         # A callback of (*args) (the node's guarded timers) is called with no argument.
         got = []
@@ -141,9 +145,9 @@ def test_events_executor_as_the_monitor_uses_it():
         h.probe.destroy_timer(timer)
         # spin_until_future_complete with a timeout returns at its timeout, idle, and at once
         # when the future completes.
-        start, cpu = time.monotonic(), time.process_time()
+        start, cpu = time.monotonic(), time.thread_time()
         h.executor.spin_until_future_complete(Future(), timeout_sec=SPIN_TIMEOUT)
-        elapsed, used = time.monotonic() - start, time.process_time() - cpu
+        elapsed, used = time.monotonic() - start, time.thread_time() - cpu
         assert elapsed >= 0.9 * SPIN_TIMEOUT
         assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of waiting'
         done = Future()
