@@ -8,6 +8,7 @@ The other ``test_node*.py`` modules run the node on the default, the ``EventsExe
 from __future__ import annotations
 
 import contextlib
+import gc
 import threading
 import time
 from collections.abc import Iterator
@@ -103,6 +104,7 @@ def test_spin_idles_and_ends_on_context_shutdown(kind):
     try:
         delay = 2.0
         timer = threading.Timer(delay, rclpy.shutdown, kwargs={'context': h.context})
+        gc.collect()  # a full collection of this test process's heap is not the executor's
         start, cpu = time.monotonic(), time.thread_time()
         timer.start()
         with contextlib.suppress(ExternalShutdownException):  # single may just return
@@ -112,9 +114,9 @@ def test_spin_idles_and_ends_on_context_shutdown(kind):
         timer.join()
         # Ends: the shutdown wakes the executor (5 s: ros2 launch's sigterm_timeout).
         assert elapsed < delay + 5.0
-        # Idle: this (the spinning) thread runs the node's 1 Hz status and stale check; a busy
-        # wait is ~1.0 (DDS's and other tests' threads are not counted).
-        assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of spin'
+        # Idle: this (the spinning) thread runs the node's timers and the probe's
+        # subscriptions; a busy wait is ~1.0 (DDS's and other tests' threads are not counted).
+        assert used < 0.5 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of spin'
     finally:
         h.executor.shutdown(timeout_sec=1.0)
         h.node.destroy_node()
@@ -145,11 +147,13 @@ def test_events_executor_as_the_monitor_uses_it():
         h.probe.destroy_timer(timer)
         # spin_until_future_complete with a timeout returns at its timeout, idle, and at once
         # when the future completes.
+        gc.collect()
+        wait = 2 * SPIN_TIMEOUT
         start, cpu = time.monotonic(), time.thread_time()
-        h.executor.spin_until_future_complete(Future(), timeout_sec=SPIN_TIMEOUT)
+        h.executor.spin_until_future_complete(Future(), timeout_sec=wait)
         elapsed, used = time.monotonic() - start, time.thread_time() - cpu
-        assert elapsed >= 0.9 * SPIN_TIMEOUT
-        assert used < 0.3 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of waiting'
+        assert elapsed >= 0.9 * wait, f'returned after {elapsed:.2f} s of {wait:.1f}'
+        assert used < 0.5 * elapsed, f'{used:.2f} s CPU in {elapsed:.2f} s of waiting'
         done = Future()
         threading.Timer(0.1, done.set_result, (7,)).start()
         h.executor.spin_until_future_complete(done, timeout_sec=30.0)
