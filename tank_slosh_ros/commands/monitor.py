@@ -18,7 +18,13 @@ import threading
 from pathlib import Path
 from types import FrameType
 
-from tank_slosh_ros.ros.executor import DEFAULT_EXECUTOR, EXECUTORS, spin_events
+from tank_slosh_ros.ros.executor import (
+    DEFAULT_EXECUTOR,
+    EXECUTORS,
+    make_executor,
+    spin,
+    spin_events,
+)
 
 __all__ = ['DESCRIPTION', 'HELP', 'add_arguments', 'interrupt', 'process_age', 'run']
 
@@ -180,7 +186,6 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from tank_slosh_ros.errors import ConfigError
-    from tank_slosh_ros.ros.executor import make_executor, spin
     from tank_slosh_ros.ros.node import MonitorNode
 
     signal.signal(signal.SIGINT, interrupt)       # before rclpy.init, which chains to it
