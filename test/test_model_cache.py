@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tank_slosh_ros import model_cache
@@ -95,3 +98,47 @@ def test_a_cached_tank_model_is_the_one_built(folder: Path):
     fresh = TankSlosh.from_tank(tank)
     assert pickle.dumps(loaded, protocol=5) == pickle.dumps(fresh, protocol=5)
     assert len(list(folder.glob('tank_slosh-*.pkl'))) == 1
+
+
+def test_a_cached_equilibrium_path_is_the_one_built(folder: Path):
+    """The predictor's equilibrium table comes from the cache as built (every array equal)."""
+    from tank_slosh_ros.estimator import prediction
+    from tank_slosh_ros.physics import rollover
+
+    config = load_config(CONFIG)
+    prediction._equilibria.cache_clear()
+    built = prediction._equilibria(config.vehicle, config.tank)
+    prediction._equilibria.cache_clear()
+    loaded = prediction._equilibria(config.vehicle, config.tank)
+    assert loaded is not built
+    fresh = rollover.equilibrium_path(config.vehicle, config.tank,
+                                      step=prediction._EQUILIBRIUM_STEP)
+    assert pickle.dumps(loaded, protocol=5) == pickle.dumps(built, protocol=5)
+    assert np.array_equal(loaded['a_y'], fresh['a_y'])
+    assert len(list(folder.glob('equilibrium_path-*.pkl'))) == 1
+
+
+def test_a_warm_cache_leaves_the_model_building_code_unimported(folder: Path):
+    """Issue 15's imports on demand: with the cache filled, an estimator (the node's start,
+    each replay) imports none of the FEM, the root finders, the splines or the plots.
+
+    The first process fills the cache; the second, fresh, builds the same estimator and lists
+    what it imported of them.  scipy.linalg stays: numba's own import loads it (its check for
+    a BLAS), so it is not listed.
+    """
+    code = (
+        'import sys\n'
+        'from tank_slosh_ros.config import load_config\n'
+        'from tank_slosh_ros.estimator import Estimator\n'
+        'from tank_slosh_ros.estimator.warm_up import warm_up_block\n'
+        f'warm_up_block(load_config({str(CONFIG)!r}))\n'
+        'heavy = ("skfem", "triangle", "shapely", "matplotlib", "scipy.optimize", '
+        '"scipy.interpolate", "scipy.integrate", "scipy.sparse", '
+        '"tank_slosh_ros.physics.modes", "tank_slosh_ros.physics._fem3d")\n'
+        'print(sorted(m for m in sys.modules if m.startswith(heavy)))\n')
+    runs = [subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                           timeout=600, check=False) for _ in range(2)]
+    for run in runs:
+        assert run.returncode == 0, run.stderr
+    assert runs[0].stdout.strip() != '[]'    # the build needed them: the check can fail
+    assert runs[1].stdout.strip() == '[]'

@@ -199,6 +199,23 @@ def test_braking_step_sloshes_at_the_longitudinal_frequency(semitrailer):
     assert np.max(res['X_liq']) > 1.2 * m_liq * decel
 
 
+def test_rk45_tableau_is_scipys():
+    """The kernels' Dormand-Prince tableau, written out, is scipy's RK45's, bit for bit.
+
+    Both are the same rationals, each one correctly rounded division, so equality is exact;
+    a failure means scipy changed its tableau (or a digit here was mistyped).
+    """
+    from scipy.integrate import RK45
+
+    from tank_slosh_ros.physics import _kernels
+
+    for name in 'ABCEP':
+        ours, scipys = getattr(_kernels, f'RK_{name}'), np.asarray(getattr(RK45, name), float)
+        assert ours.shape == scipys.shape and np.array_equal(ours, scipys), name
+    assert _kernels.RK_STAGES == RK45.n_stages
+    assert _kernels.RK_ERROR_ORDER == RK45.error_estimator_order
+
+
 def test_integrator_reproduces_scipy_rk45(semitrailer):
     """The compiled RK45 is scipy's: same samples and events as solve_ivp on the same RHS."""
     from scipy.integrate import solve_ivp

@@ -58,6 +58,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from tank_slosh_ros.estimator import _kernels
+from tank_slosh_ros.model_cache import load_or_build
 from tank_slosh_ros.physics import rollover
 from tank_slosh_ros.physics.simulate import CoupledModel
 from tank_slosh_ros.physics.tank import Tank
@@ -99,8 +100,12 @@ def _equilibria(vehicle: Vehicle, tank: Tank) -> dict[str, np.ndarray]:
     1 mrad is ~1/20 of the axle roll at the first wheel lift of ``tank_semitrailer.yaml``;
     suspension roll and heave are smooth in the lateral acceleration up to the lift, so linear
     interpolation is within ~1e-5 rad there.
+
+    The path is kept in the model cache (``model_cache``): its continuation is root finding in
+    scipy.optimize, whose import alone took 0.11-0.15 s of every replay and of the node's start.
     """
-    path = rollover.equilibrium_path(vehicle, tank, step=_EQUILIBRIUM_STEP)
+    path = load_or_build('equilibrium_path', (vehicle, tank, _EQUILIBRIUM_STEP),
+                         lambda: rollover.equilibrium_path(vehicle, tank, step=_EQUILIBRIUM_STEP))
     return {'a_y': np.ascontiguousarray(path['a_y']),
             'susp': np.ascontiguousarray(path['phi_s'] - path['phi_u']),
             'ltr': np.ascontiguousarray(path['ltr']),

@@ -34,7 +34,6 @@ import math
 
 import numba
 import numpy as np
-from scipy.integrate import RK45 as _RK45
 
 from tank_slosh_ros import numba_cache
 
@@ -77,13 +76,36 @@ ROLLED_OVER = 1.0
 """Sprung roll angle (rad, 57°) taken as a completed rollover (``simulate.ROLLED_OVER``)."""
 
 # -- RK45 (Dormand-Prince) tableau, exactly scipy's -------------------------------------------
-RK_A = np.ascontiguousarray(_RK45.A, dtype=np.float64)
-RK_B = np.ascontiguousarray(_RK45.B, dtype=np.float64)
-RK_C = np.ascontiguousarray(_RK45.C, dtype=np.float64)
-RK_E = np.ascontiguousarray(_RK45.E, dtype=np.float64)
-RK_P = np.ascontiguousarray(_RK45.P, dtype=np.float64)
+# Dormand & Prince (1980), RK5(4)7M: nodes c, coefficients a, fifth-order weights b and the
+# error weights e = b - b* (b* the fourth-order weights, its seventh stage the FSAL one); the
+# quartic dense output of Shampine (1986) for the optimum c_6 (``RK_P``).  Written as
+# scipy.integrate.RK45 writes them: the same rationals, so the same doubles
+# (``test_simulate.py::test_rk45_tableau_is_scipys`` holds them equal).
+# Written out rather than read from scipy: importing scipy.integrate took 0.25 s of every
+# command that loads the kernels (the node's start and each replay).
+RK_C = np.array([0, 1/5, 3/10, 4/5, 8/9, 1], dtype=np.float64)
+RK_A = np.array([
+    [0, 0, 0, 0, 0],
+    [1/5, 0, 0, 0, 0],
+    [3/40, 9/40, 0, 0, 0],
+    [44/45, -56/15, 32/9, 0, 0],
+    [19372/6561, -25360/2187, 64448/6561, -212/729, 0],
+    [9017/3168, -355/33, 46732/5247, 49/176, -5103/18656]], dtype=np.float64)
+RK_B = np.array([35/384, 0, 500/1113, 125/192, -2187/6784, 11/84], dtype=np.float64)
+RK_E = np.array([-71/57600, 0, 71/16695, -71/1920, 17253/339200, -22/525, 1/40],
+                dtype=np.float64)
+RK_P = np.array([
+    [1, -8048581381/2820520608, 8663915743/2820520608, -12715105075/11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200/32700410799, -68118460800/10900136933, 87487479700/32700410799],
+    [0, -1754552775/470086768, 14199869525/1410260304, -10690763975/1880347072],
+    [0, 127303824393/49829197408, -318862633887/49829197408, 701980252875/199316789632],
+    [0, -282668133/205662961, 2019193451/616988883, -1453857185/822651844],
+    [0, 40617522/29380423, -110615467/29380423, 69997945/29380423]], dtype=np.float64)
 RK_STAGES = 6
-RK_ERROR_EXPONENT = -1.0 / (_RK45.error_estimator_order + 1)
+RK_ERROR_ORDER = 4
+"""Order of the embedded (error-estimating) formula."""
+RK_ERROR_EXPONENT = -1.0 / (RK_ERROR_ORDER + 1)
 RK_SAFETY, RK_MIN_FACTOR, RK_MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
 
 

@@ -12,6 +12,9 @@ tipping, unlike ``a_y``), solving the three static equations of ``roll_plane`` f
 static equilibrium of the dynamic model is the quasi-static C.G., so the ``quasi_static``
 liquid gives the liquid-cargo threshold and ``frozen`` the same load as rigid cargo at its rest
 C.G.
+
+scipy's root finders and ``solve_ivp`` are imported by the functions that use them: the
+estimator takes its equilibrium path from ``model_cache`` and never imports them.
 """
 
 from __future__ import annotations
@@ -21,8 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq, minimize_scalar, root
 
 from tank_slosh_ros.physics import _kernels as kn
 from tank_slosh_ros.physics.manoeuvres import Manoeuvre, ramp_steer
@@ -77,6 +78,8 @@ class StaticThreshold:
 
 def _equilibrium(model: RollPlaneModel, phi_u: float, guess: np.ndarray) -> np.ndarray:
     """``(z_u, φ_s, a_y)`` in static equilibrium at axle roll ``φ_u``."""
+    from scipy.optimize import root
+
     zeros = np.zeros(3)
 
     def residual(x: np.ndarray) -> np.ndarray:
@@ -180,6 +183,8 @@ def static_rollover_threshold(vehicle: Vehicle, tank: Tank, *,
         guess = np.array([np.interp(p, phis, sols[:, j]) for j in range(3)])
         return _equilibrium(model, p, guess)
 
+    from scipy.optimize import minimize_scalar
+
     res = minimize_scalar(lambda p: -along(p)[2], bounds=(lo, hi), method='bounded',
                           options={'xatol': 1e-8})
     peak = along(res.x)
@@ -196,6 +201,8 @@ def _lift_acceleration(model: RollPlaneModel, along, phis: np.ndarray, group: in
         sol = along(p)
         return float(model.tyre_forces(np.array([sol[0], p, sol[1]]), zeros).left[group]) \
             - 1e-9 * float(model.axle_loads[group])
+
+    from scipy.optimize import brentq
 
     loads = [inner_load(p) for p in phis]
     for k in range(1, len(phis)):
@@ -376,6 +383,8 @@ def time_to_rollover(model: CoupledModel, state: np.ndarray, *, steer: float, ac
     lifted.direction = -1.0
     if lifted(0.0, x, None) <= 0.0:
         return Prediction(0.0, 1.0, horizon)  # every inner wheel is off already
+    from scipy.integrate import solve_ivp
+
     atol = state_tolerances(model) * min(1.0, rtol / 1e-6)
     sol = solve_ivp(model.derivatives, (0.0, horizon), x, method='RK45', rtol=rtol,
                     atol=atol, events=[lifted], args=(held,), max_step=0.05,

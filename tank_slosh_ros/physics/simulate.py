@@ -17,6 +17,9 @@ the longitudinal slosh angles and rates of the partly filled compartments (``rol
 The longitudinal slosh does not act back on the vehicle (its speed is prescribed and the roll
 plane has no pitch); the longitudinal specific force it sees is the commanded ``u̇`` (the
 second-order ``-v r`` and yaw-centripetal terms along the tank are left out).
+
+``brentq`` (event location) is imported by ``run``: the estimator's ``CoupledModel``
+never integrates here, so it leaves scipy.optimize unimported.
 """
 
 from __future__ import annotations
@@ -25,7 +28,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from tank_slosh_ros.physics import _kernels as kn
 from tank_slosh_ros.physics.manoeuvres import Manoeuvre
@@ -397,6 +399,8 @@ class _Integrator:
 
         The last event is the terminal rollover event.
         """
+        from scipy.optimize import brentq
+
         n = y0.size
         n_events = 2 * len(self.model.vehicle.axle_groups) + 1
         t, y = 0.0, np.array(y0, dtype=np.float64)

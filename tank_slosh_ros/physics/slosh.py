@@ -155,6 +155,10 @@ NASA SP-106, 1966.  Dodge, F. T., *The New "Dynamic Behavior of Liquids in Movin
 SwRI, 2000.  Ibrahim, R. A., *Liquid Sloshing Dynamics*, Cambridge UP, 2005.  Housner, G. W.,
 "The dynamic behavior of water tanks", Bull. Seismol. Soc. Am. 53(2), 1963.  Faltinsen, O. M. &
 Timokha, A. N., *Sloshing*, Cambridge UP, 2009.
+
+scipy and ``modes`` (the FEM: scikit-fem, triangle) are imported by the functions that
+build a model, not here: a process whose models come from ``model_cache`` (the node, a
+replay) never imports them (issue 15).
 """
 
 from __future__ import annotations
@@ -165,10 +169,8 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-import scipy.interpolate
-from scipy.integrate import solve_ivp
 
-from tank_slosh_ros.physics import _kernels, modes
+from tank_slosh_ros.physics import _kernels
 from tank_slosh_ros.physics._checks import check_positive
 from tank_slosh_ros.physics.sections import G0, Polygon, Section
 from tank_slosh_ros.physics.tank import Tank
@@ -275,6 +277,8 @@ class _PeriodicCurve:
         coef = np.zeros((n, 3, 6))
         coef[:, 2, 0] = 1.0  # inertia ratio I(θ) = 1: the point mass
         comps = (u, z) if inertia is None else (u, z, inertia)
+        import scipy.interpolate
+
         for k, comp in enumerate(comps):
             spl = scipy.interpolate.make_interp_spline(
                 nodes, np.append(comp, comp[0]), k=5, bc_type='periodic'
@@ -529,6 +533,8 @@ def _inertia_ratio(
                                                  'modified_oval')
     n_half = round(math.pi / _TILT_STEP)
     tilts = _TILT_STEP * np.arange(0 if symmetric else -n_half, n_half + 1)
+    from tank_slosh_ros.physics import modes
+
     lam = np.array([modes.mechanical_analogy(_turned(section, a), fill, g=1.0,
                                              resolution=_TILT_RESOLUTION).omega1 ** 2
                     for a in tilts])
@@ -537,6 +543,8 @@ def _inertia_ratio(
         lam = np.concatenate([lam[:0:-1], lam])
     lam[-1] = lam[0]  # the turns by -π and π are the same section
     i0 = int(np.argmin(np.abs(tilts)))
+    import scipy.interpolate
+
     spline = scipy.interpolate.CubicSpline(tilts, lam / lam[i0], bc_type='periodic')
     speed = np.hypot(*curve.eval_array(theta)[..., 1, :].T)
     ell = float(speed[int(np.argmin(np.abs(theta)))])
@@ -601,6 +609,8 @@ class LateralSlosh(_PlanarSlosh):
             return _rigid(cls, fill, length, density, mass, _section_centroid(section))
         rest = section.liquid_region(fill, 0.0, 1.0)
         rho0 = rest.surface_width**3 / (12.0 * rest.area)  # metacentric radius, m
+        from tank_slosh_ros.physics import modes
+
         if omega1 is None:
             analogy = modes.mechanical_analogy(section, fill, g=G0)
             omega1, z_h = analogy.omega1, analogy.hinge_z
@@ -663,6 +673,8 @@ class _SliceTables:
         dz_dphi = 0.5 * self.height * np.sin(phi)
         slopes = np.array([width * z**k * dz_dphi for k in range(3)])
         self.totals = vals[:, n].copy()
+        import scipy.interpolate
+
         self._splines = [
             scipy.interpolate.CubicHermiteSpline(phi, vals[k], slopes[k]) for k in range(3)
         ]
@@ -838,6 +850,8 @@ class LongitudinalSlosh(_PlanarSlosh):
         rest = section.liquid_region(fill, 0.0, 1.0)
         w, area = rest.surface_width, rest.area
         rho_x = length**2 * w / (12.0 * area)  # longitudinal metacentric radius, m
+        from tank_slosh_ros.physics import modes
+
         omega_x = modes.longitudinal_frequency(section, fill, length, g=G0)
         mu = min(rho_x * omega_x**2 / G0, 1.0)
         h = area / w  # mean depth
@@ -1183,6 +1197,8 @@ def lateral_response(
             a, _ = _accel_terms(model, x[0], x[1], fy[i] + s * (fy[i + 1] - fy[i]),
                                 fz[i] + s * (fz[i + 1] - fz[i]), 0.0)
             return [x[1], a]
+
+        from scipy.integrate import solve_ivp
 
         sol = solve_ivp(
             rhs, (t[0], t[-1]), model.equilibrium_state(fy[0], fz[0]), method='DOP853',
