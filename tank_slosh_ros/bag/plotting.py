@@ -12,6 +12,17 @@ __all__ = ['plot_replay']
 
 _SHADE = {'WARN': ('#f2b705', 0.25), 'ERROR': ('#d62828', 0.25), 'STALE': ('#7f7f7f', 0.2)}
 
+_MARGINS = {'left': 0.11, 'right': 0.98, 'bottom': 0.053, 'top': 0.969, 'hspace': 0.14}
+"""The panels' place in the figure (fractions of its width and height).
+
+Fixed rather than fitted by ``Figure.tight_layout``, which drew every label once more to
+measure it: 25-50 % of the plot's time, and the plot was most of a 30 s drive's replay in a
+fleet (0.2 of 0.4 s).  The labels are the same for every drive and the tick labels a few
+characters (matplotlib moves a long common part into the axis' offset text), so one layout
+serves: these are the margins ``tight_layout`` chose for the benchmarks' drives, the synthetic
+manoeuvres and a 600 s drive (left 0.084-0.107, widened to 0.11).
+"""
+
 
 def plot_replay(path: Path, table: Mapping[str, np.ndarray], intervals: Sequence[dict], *,
                 title: str = '', truth: Mapping[str, np.ndarray] | None = None,
@@ -42,7 +53,8 @@ def plot_replay(path: Path, table: Mapping[str, np.ndarray], intervals: Sequence
               ('ltr', 'LTR [-]', table['ltr'], 1.0),
               ('ttr', 'TTR [s]', ttr, 1.0),
               ('force_y', 'slosh F_y [kN]', table['force_y'], 1e-3)]
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(9.0, 11.0), dpi=100)
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(9.0, 11.0), dpi=100,
+                             gridspec_kw=_MARGINS)
     for ax, (key, label, y, scale) in zip(axes, panels, strict=True):
         for iv in intervals:
             colour, alpha = _SHADE.get(iv['level'], ('#7f7f7f', 0.2))
@@ -66,7 +78,6 @@ def plot_replay(path: Path, table: Mapping[str, np.ndarray], intervals: Sequence
         axes[3].set_ylim(0.0, 1.0)
     axes[-1].set_xlabel('t [s] (from the first estimate)')
     axes[0].set_title(title + '  (shaded: WARN yellow, ERROR red, STALE grey)', fontsize=9)
-    fig.tight_layout()
     fig.savefig(path, format='png', metadata={'Software': None})
     plt.close(fig)
     return path
