@@ -129,7 +129,6 @@ def test_a_warm_cache_leaves_the_model_building_code_unimported(folder: Path):
     code = (
         'import sys\n'
         'from tank_slosh_ros.config import load_config\n'
-        'from tank_slosh_ros.estimator import Estimator\n'
         'from tank_slosh_ros.estimator.warm_up import warm_up_block\n'
         f'warm_up_block(load_config({str(CONFIG)!r}))\n'
         'heavy = ("skfem", "triangle", "shapely", "matplotlib", "scipy.optimize", '
