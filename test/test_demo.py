@@ -16,9 +16,20 @@ import numpy as np
 import pytest
 
 from tank_slosh_ros.config import load_config
-from tank_slosh_ros.demo.listener import StatusChange, _header_stamp_ns
+from tank_slosh_ros.demo.listener import (
+    Received,
+    StatusChange,
+    _header_stamp_ns,
+    status_stamp_ns,
+)
 from tank_slosh_ros.demo.processes import Child, DemoError, private_ros_environment
-from tank_slosh_ros.demo.results import Estimated, Truth, alerts, read_truth
+from tank_slosh_ros.demo.results import (
+    Estimated,
+    Truth,
+    alerts,
+    estimated_outputs,
+    read_truth,
+)
 from tank_slosh_ros.demo.scenario import (
     DEFAULT,
     Scenario,
@@ -85,6 +96,57 @@ def test_header_stamp_read_from_cdr():
         data = bytes(store.serialize_cdr(msg, 'geometry_msgs/msg/WrenchStamped',
                                          little_endian=little))
         assert _header_stamp_ns(data) == 1_704_067_203_123_456_789
+
+
+def test_status_stamp_read_exactly():
+    # ros.diagnostics writes a stamp >= 1e5 s with six decimals, a smaller one (sim time) with
+    # six significant digits: read as written, to the nanosecond, whatever float would round
+    assert status_stamp_ns('1704067201.700000') == 1_704_067_201_700_000_000
+    assert status_stamp_ns('1704067201.000005') == 1_704_067_201_000_005_000
+    assert status_stamp_ns('12.345') == 12_345_000_000
+    assert status_stamp_ns('1.5e+02') == 150_000_000_000
+    for bad in (None, '', 'none', 'nan', 'inf', '1.7 s'):
+        assert status_stamp_ns(bad) is None, bad
+
+
+def _wrench_bytes(stamp_ns: int) -> bytes:
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    msg = t['geometry_msgs/msg/WrenchStamped'](
+        header=t['std_msgs/msg/Header'](
+            stamp=t['builtin_interfaces/msg/Time'](sec=stamp_ns // 10**9,
+                                                   nanosec=stamp_ns % 10**9),
+            frame_id='base_link'),
+        wrench=t['geometry_msgs/msg/Wrench'](
+            force=t['geometry_msgs/msg/Vector3'](x=0.0, y=1.0, z=0.0),
+            torque=t['geometry_msgs/msg/Vector3'](x=2.0, y=0.0, z=0.0)))
+    return bytes(store.serialize_cdr(msg, 'geometry_msgs/msg/WrenchStamped'))
+
+
+def test_a_level_change_is_placed_at_its_sample_not_its_arrival():
+    # Outputs of 200 Hz samples arrive 2 ms after their stamps (on a receive clock 1e9 s off
+    # the stamps'); the WARN raised at the sample 1.700 s into the drive arrives 160 ms late,
+    # as a CPU-starved listener once took it.  It is placed at 1.700 s, its delivery reported.
+    origin, base, latency = 1_704_067_200_000_000_000, 10**18, 2_000_000
+    stamps = [origin + k * 5_000_000 for k in range(400)]
+    received = [Received('/slosh/wrench', s - base + latency, _wrench_bytes(s)) for s in stamps]
+    raised_at = origin + 1_700_000_000
+    warn = StatusChange(raised_at - base + latency + 160_000_000, 1, 0.06, 2.4, 'WARN',
+                        raised_at)
+    unstamped = StatusChange(stamps[0] - base + latency - 300_000_000, 3, math.nan, math.nan,
+                             'no IMU sample yet')
+    est = estimated_outputs(received, [unstamped, warn], origin_ns=origin)
+    assert est.offset_ns == latency - base
+    (t_stale, _), (t_warn, _) = est.changes
+    assert t_warn == pytest.approx(1.7, abs=1e-9)      # ns integers to s: float rounding only
+    assert t_stale == pytest.approx(-0.3, abs=1e-9)    # no stamp: the receive time less offset
+    truth = Truth(origin, np.array([0.0, 2.0]), np.array([0.0, 0.0]), [(3.982, 'trailer right')])
+    (alert,) = alerts(est, truth)
+    assert alert.start == pytest.approx(1.7, abs=1e-9)
+    assert alert.lead == pytest.approx(2.282, abs=1e-9)
+    assert alert.delay == pytest.approx(0.160, abs=1e-9)
 
 
 def _change(t: float, level: int) -> tuple[float, StatusChange]:
@@ -175,6 +237,14 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
     live = [(float(m.group(1)), m.group(2)) for m in re.finditer(
         r'^  t = +([-\d.]+) s  (OK|WARN|ERROR|STALE) ', run.stdout, re.MULTILINE)]
     raised = [t for t, level in live if level in ('WARN', 'ERROR')]
+    with AnyReader([out / 'drive']) as reader:
+        imu = [c for c in reader.connections if c.topic == '/imu/data']
+        heads = [reader.deserialize(data, c.msgtype).header.stamp
+                 for c, _, data in reader.messages(imu)]
+    samples = np.array([(s.sec * 10**9 + s.nanosec - truth.origin_ns) * 1e-9 for s in heads])
+    # each raised level is printed at the IMU sample it was raised at (to the printed 1 ms),
+    # not at its arrival (a receive time is off the samples by the latency and its jitter)
+    assert all(np.min(np.abs(samples - t)) <= 0.0005 + 1e-9 for t in raised), (raised, run.stdout)
     # issue 4: a J-turn whose steering comes before its lateral acceleration warns at least
     # 0.5 s before the truth's wheel lift, over real topics between processes
     assert raised and raised[0] <= first_lift - 0.5, run.stdout

@@ -2,11 +2,15 @@
 
 Every output message is kept as the serialized bytes that arrived (``raw=True``
 subscriptions), with its monotonic receive time, for the result bag and the summary; only
-``rollover/status`` is decoded on arrival, to print each level change at once.
+``rollover/status`` is decoded on arrival, to print each level change at once.  A level change
+keeps the ``stamp`` its status carries, the IMU sample's (or the stale check's) at which the
+monitor decided it, besides its receive time: a loaded host delays the delivery, not the
+decision.
 """
 
 from __future__ import annotations
 
+import decimal
 import math
 import statistics
 import struct
@@ -15,7 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ['OUTPUT_TOPICS', 'OutputListener', 'Received', 'StatusChange']
+__all__ = ['OUTPUT_TOPICS', 'OutputListener', 'Received', 'StatusChange',
+           'status_stamp_ns']
 
 OUTPUT_TOPICS = {
     '/rollover/status': 'diagnostic_msgs/msg/DiagnosticArray',
@@ -58,6 +63,9 @@ class StatusChange:
         ltr: LTR in the status, or nan.
         ttr: TTR in the status, s, or nan.
         message: The status message.
+        stamp_ns: Stamp the level was decided at (the status's ``stamp`` value: the IMU
+            sample's stamp, or the stale check's mapped to IMU stamp time), ns; ``None`` if
+            the status has none (no IMU sample yet).
     """
 
     received_ns: int
@@ -65,6 +73,7 @@ class StatusChange:
     ltr: float
     ttr: float
     message: str
+    stamp_ns: int | None = None
 
     @property
     def level_name(self) -> str:
@@ -80,6 +89,20 @@ def _header_stamp_ns(data: bytes) -> int:
     """
     sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def status_stamp_ns(text: str | None) -> int | None:
+    """A status's ``stamp`` value in ns, exactly as written.
+
+    ``ros.diagnostics`` writes seconds as text (``'1704067201.700000'``); ``None`` if there is
+    none or it is not a finite number.
+    """
+    try:
+        value = decimal.Decimal(text) if text is not None else None
+    except decimal.InvalidOperation:
+        return None
+    return int(value.scaleb(9).to_integral_value()) if value is not None and \
+        value.is_finite() else None
 
 
 def _number(text: str | None) -> float:
@@ -159,7 +182,8 @@ class OutputListener:
                 self._level = level
                 values = {kv.key: kv.value for kv in status.values}
                 self._on_change(StatusChange(now, level, _number(values.get('ltr')),
-                                             _number(values.get('ttr')), status.message))
+                                             _number(values.get('ttr')), status.message,
+                                             status_stamp_ns(values.get('stamp'))))
 
     @property
     def offset_ns(self) -> int | None:

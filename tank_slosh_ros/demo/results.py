@@ -1,11 +1,19 @@
 """What the demo saw: the truth from the synthetic bag, the monitor's outputs, the lead times.
 
 Times are seconds of the drive (``t = 0`` at its first truth sample).  The monitor's
-``slosh/wrench`` carries the IMU sample's stamp; ``rollover/ltr``, ``rollover/ttr`` (no
-header) and the status are placed on the drive's clock by their receive time less the median
-of ``receive - stamp`` over all wrench messages (the playback's and the node's latency, a
+``slosh/wrench`` carries the IMU sample's stamp; ``rollover/ltr`` and ``rollover/ttr`` (no
+header) are placed on the drive's clock by their receive time less the median of
+``receive - stamp`` over all wrench messages (the playback's and the node's latency, a
 millisecond or two, are thus removed on average).  The result bag is logged on that clock
 too, so it lines up with the input bag in Foxglove or PlotJuggler.
+
+A level change is placed at the stamp its status carries (``StatusChange.stamp_ns``): the
+sample at which the monitor raised it, so that a lead time is the estimator's, the same in
+every run of the same drive, and not how long a busy host took to deliver it (a CPU-starved
+listener once placed the first warning 160 ms late by its receive time, where the same drive's
+replay and every other run put it on its sample).  The delivery is reported
+beside it: ``Alert.delay``, how much later than the wrench's median latency the status
+arrived.
 """
 
 from __future__ import annotations
@@ -86,7 +94,8 @@ class Estimated:
         moment_x: Roll moment of the liquid, N·m.
         ltr_t, ltr: ``rollover/ltr`` messages.
         ttr_t, ttr: ``rollover/ttr`` messages, s (inf: none).
-        changes: ``(t s, StatusChange)`` of each level change.
+        changes: ``(t s, StatusChange)`` of each level change, ``t`` its status's stamp
+            (the receive time less ``offset_ns`` for a status without one).
     """
 
     offset_ns: int
@@ -125,13 +134,18 @@ def estimated_outputs(received: Sequence[Received], changes: Sequence[StatusChan
                 for r in received if r.topic == topic]
         return (np.array([t for t, _ in rows]), np.array([v for _, v in rows]))
 
+    def decided(change: StatusChange) -> float:
+        if change.stamp_ns is None:
+            return on_clock(change.received_ns)
+        return (change.stamp_ns - origin_ns) * 1e-9
+
     ltr_t, ltr = series('/rollover/ltr')
     ttr_t, ttr = series('/rollover/ttr')
     return Estimated(offset, (stamps - origin_ns) * 1e-9,
                      np.array([m.wrench.force.y for _, m in wrench]),
                      np.array([m.wrench.torque.x for _, m in wrench]),
                      ltr_t, ltr, ttr_t, ttr,
-                     [(on_clock(c.received_ns), c) for c in changes])
+                     [(decided(c), c) for c in changes])
 
 
 @dataclass(frozen=True)
@@ -146,6 +160,8 @@ class Alert:
         ttr: TTR when raised, s.
         lead: Time from ``start`` to the next truth wheel lift, s (nan if none follows).
         lift: That lift, ``"group side"`` ('' if none).
+        delay: How much later than the wrench messages' median latency its status arrived,
+            s (nan for a status without a stamp): the delivery's share of a live lead time.
     """
 
     level: str
@@ -155,6 +171,7 @@ class Alert:
     ttr: float
     lead: float
     lift: str
+    delay: float = math.nan
 
 
 def alerts(estimated: Estimated, truth: Truth) -> list[Alert]:
@@ -167,7 +184,9 @@ def alerts(estimated: Estimated, truth: Truth) -> list[Alert]:
         end = changes[i + 1][0] if i + 1 < len(changes) else math.nan
         after = [(when, what) for when, what in truth.lifts if when >= t]
         lead, lift = (after[0][0] - t, after[0][1]) if after else (math.nan, '')
-        out.append(Alert(change.level_name, t, end, change.ltr, change.ttr, lead, lift))
+        delay = math.nan if change.stamp_ns is None else \
+            (change.received_ns - estimated.offset_ns - change.stamp_ns) * 1e-9
+        out.append(Alert(change.level_name, t, end, change.ltr, change.ttr, lead, lift, delay))
     return out
 
 

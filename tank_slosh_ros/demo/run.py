@@ -9,7 +9,8 @@
    subscribes to ``/imu/data`` and every output is matched.
 3. ``tank-slosh play <out>/drive`` starts as a second child, publishing only the sensor topics
    with their recorded timing once it sees the node's subscriptions.  Level changes on
-   ``rollover/status`` are printed as they arrive.
+   ``rollover/status`` are printed as they arrive, at the stamp of the sample they were
+   raised at (``results``).
 4. When the player has finished (and one more second for the last outputs), both children are
    ended, the outputs go to the bag ``<out>/result``, the figure to ``<out>/demo.png``, and the
    summary (peaks, each warning's lead time before the truth's wheel lift) is printed and saved
@@ -141,6 +142,11 @@ def _summary(scenario: Scenario, truth: Truth, est: Estimated, found: list[Alert
         lead = (f'{a.lead:.3f} s before the wheel lift at {a.start + a.lead:.3f} s ({a.lift})'
                 if math.isfinite(a.lead) else 'no wheel lift follows')
         lines.append(f'  {a.level:<5} from {a.start:.3f} s to {until}: {lead}')
+    delays = [a.delay for a in found if math.isfinite(a.delay)]
+    if delays:
+        lines.append(f'  delivery:  the warnings\' statuses came {1e3 * min(delays):+.1f} to '
+                     f'{1e3 * max(delays):+.1f} ms off the outputs\' median latency (the times '
+                     f'above are the samples they were raised at)')
     if first_lift is not None:
         before = [a for a in found if a.start <= first_lift[0]]
         if before:
@@ -195,7 +201,9 @@ def run_demo(scenario: Scenario, *, out: Path, rate: float = 1.0, domain_id: int
     def on_change(change: StatusChange) -> None:
         changes.append(change)
         t = math.nan
-        if listener_ref and listener_ref[0].offset_ns is not None:
+        if change.stamp_ns is not None:
+            t = (change.stamp_ns - truth.origin_ns) * 1e-9
+        elif listener_ref and listener_ref[0].offset_ns is not None:
             t = (change.received_ns - listener_ref[0].offset_ns - truth.origin_ns) * 1e-9
         echo(_format_change(t, change) if math.isfinite(t)
              else f'  (before the drive)  {change.level_name:<5}  {change.message}')
