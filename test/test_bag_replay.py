@@ -211,18 +211,59 @@ def test_parquet_needs_pyarrow(severe, tmp_path, capsys):
 
 
 def test_bag_tools_run_without_rclpy(tmp_path_factory, tmp_path):
+    # Nor matplotlib with --no-plots; and from the bag's samples' estimate on, the replay
+    # imports no module (which plotting.import_in_background's thread relies on: the two
+    # threads never wait on each other's imports).
     bag = synth_bag(tmp_path_factory, 'mild_for_rclpy', spec=MILD)
     code = ('import sys\n'
+            'from tank_slosh_ros.estimator import Estimator\n'
+            'seen = []\n'
+            'block = Estimator.update_imu_block\n'
+            'def wrapped(self, b):\n'
+            '    seen.append(set(sys.modules))\n'
+            '    return block(self, b)\n'
+            'Estimator.update_imu_block = wrapped\n'
             'from tank_slosh_ros.cli import main\n'
             f'rc = main(["replay", {str(bag)!r}, "--config", {str(CONFIG)!r}, "--out", '
             f'{str(tmp_path)!r}, "--no-plots"])\n'
             'bad = sorted(m for m in sys.modules if m.split(".")[0] in '
-            '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs"))\n'
-            'print(rc, bad)\n')
+            '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs", "matplotlib"))\n'
+            'print(rc, bad, sorted(set(sys.modules) - seen[-1]))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == '0 []'
+    assert out.stdout.strip().splitlines()[-1] == '0 [] []'
+
+
+def test_the_plot_is_imported_beside_the_estimate_and_drawn_the_same(severe, replayed,
+                                                                    tmp_path):
+    # A fresh process: matplotlib is imported by the replay's background thread, started as
+    # the bag's samples go to the estimator, and joined by the plot, which is the same to the
+    # byte as the one drawn in this process (matplotlib imported the ordinary way, or by
+    # that thread: either way the same figure must come out).
+    code = ('import sys\n'
+            'from tank_slosh_ros.bag import plotting\n'
+            'from tank_slosh_ros.estimator import Estimator\n'
+            'seen = []\n'
+            'block = Estimator.update_imu_block\n'
+            'def wrapped(self, b):\n'
+            '    seen.append(plotting._importing is not None)\n'
+            '    return block(self, b)\n'
+            'Estimator.update_imu_block = wrapped\n'
+            'before = "matplotlib" in sys.modules\n'
+            'from tank_slosh_ros.cli import main\n'
+            f'rc = main(["replay", {str(severe)!r}, "--config", {str(CONFIG)!r}, "--out", '
+            f'{str(tmp_path)!r}])\n'
+            'done = plotting._importing is not None and not plotting._importing.is_alive()\n'
+            'print(rc, before, seen[-1], done)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == '0 False True True', out.stdout
+    name = severe.name
+    for product in ('replay.png', 'table.csv', 'summary.json'):
+        assert (tmp_path / name / product).read_bytes() == \
+            (replayed / 'a' / name / product).read_bytes(), product
 
 
 def test_imu_gap_goes_stale_on_the_status_clock(tmp_path_factory):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ['plot_replay']
+__all__ = ['import_in_background', 'plot_replay']
 
 _SHADE = {'WARN': ('#f2b705', 0.25), 'ERROR': ('#d62828', 0.25), 'STALE': ('#7f7f7f', 0.2)}
 
@@ -22,6 +23,47 @@ characters (matplotlib moves a long common part into the axis' offset text), so 
 serves: these are the margins ``tight_layout`` chose for the benchmarks' drives, the synthetic
 manoeuvres and a 600 s drive (left 0.084-0.107, widened to 0.11).
 """
+
+
+_importing: threading.Thread | None = None
+"""The thread of ``import_in_background`` (``None`` before it is called)."""
+
+
+def _import_matplotlib() -> None:
+    """Import matplotlib, select the Agg backend, import pyplot (``plot_replay``'s first step)."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot
+
+
+def _import_quietly() -> None:
+    try:
+        _import_matplotlib()
+    except BaseException:   # plot_replay's own import then says what is wrong
+        pass
+
+
+def import_in_background() -> None:
+    """Start importing matplotlib in a daemon thread, for a ``plot_replay`` to come.
+
+    The import takes 0.3-0.4 s of interpreter time, a tenth of a 600 s drive's whole replay.
+    The replay starts it as its estimate goes into the compiled loop, which releases the
+    interpreter (numba ``nogil``), so that the import runs on another core meanwhile (on a
+    single core it only moves).  ``plot_replay`` joins the thread before its own import, so
+    that nothing of matplotlib is set up by two threads at once.  The replay's own thread
+    imports no module from the estimate's start to that join (``test_bag_replay.py::
+    test_bag_tools_run_without_rclpy``), so the two never wait on each other's imports.
+    Once only per process: a second call, or one after matplotlib is imported, does nothing.
+    """
+    global _importing
+    import sys
+
+    if _importing is not None or 'matplotlib.pyplot' in sys.modules:
+        return
+    _importing = threading.Thread(target=_import_quietly, name='import matplotlib',
+                                  daemon=True)
+    _importing.start()
 
 
 def plot_replay(path: Path, table: Mapping[str, np.ndarray], intervals: Sequence[dict], *,
@@ -41,9 +83,9 @@ def plot_replay(path: Path, table: Mapping[str, np.ndarray], intervals: Sequence
     Returns:
         ``path``.
     """
-    import matplotlib
-
-    matplotlib.use('Agg')
+    if _importing is not None:
+        _importing.join()
+    _import_matplotlib()
     import matplotlib.pyplot as plt
 
     t = table['t']

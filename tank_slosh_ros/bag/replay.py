@@ -115,7 +115,8 @@ class ReplayResult:
 def run_estimator(config: Config, bag: InputBag, *,
                   on_status: Callable[[Any, int, int], None] | None = None,
                   copy: Copy | None = None, progress: bool = False,
-                  estimator: Any = None) -> ReplayResult:
+                  estimator: Any = None,
+                  on_estimate: Callable[[], None] | None = None) -> ReplayResult:
     """Feed the bag's inputs to an estimator (a new ``Estimator`` by default) in stamp order.
 
     Args:
@@ -128,6 +129,9 @@ def run_estimator(config: Config, bag: InputBag, *,
         progress: Show a tqdm bar over the inputs.
         estimator: The estimator to feed, with the ``Estimator`` interface and no history;
             default: a new ``Estimator(config)``.
+        on_estimate: Called once, as the first block of samples goes to the estimator: its
+            compiled loop leaves the interpreter to other threads from then on (the replay
+            imports the plot's matplotlib then: ``plotting.import_in_background``).
 
     Returns:
         The outputs as columns, level changes and counters.
@@ -141,7 +145,7 @@ def run_estimator(config: Config, bag: InputBag, *,
         estimator = Estimator(config)
     with _collection_paused():
         return _run(estimator, config, bag, on_status=on_status,
-                    copy=copy, progress=progress)
+                    copy=copy, progress=progress, on_estimate=on_estimate)
 
 
 @contextlib.contextmanager
@@ -164,7 +168,8 @@ def _collection_paused() -> Iterator[None]:
 
 def _run(estimator: Any, config: Config, bag: InputBag, *,
          on_status: Callable[[Any, int, int], None] | None,
-         copy: Copy | None, progress: bool) -> ReplayResult:
+         copy: Copy | None, progress: bool,
+         on_estimate: Callable[[], None] | None) -> ReplayResult:
     """``run_estimator``'s loop, with the estimator made.
 
     The IMU samples between two fill changes go to the estimator as one block
@@ -197,8 +202,11 @@ def _run(estimator: Any, config: Config, bag: InputBag, *,
             on_status(out, log_ns, stamp_ns)
 
     def flush() -> None:
-        nonlocal block, block_events
+        nonlocal block, block_events, on_estimate
         if len(block):
+            if on_estimate is not None:
+                on_estimate()
+                on_estimate = None
             result = estimator.update_imu_block(block)
             for k, out in result.changes:
                 if out.level == Level.STALE:
@@ -386,7 +394,7 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
             ``out_dir/<bag name>/summary.json`` with the estimator's diagnosis (status
             ``failed``, ``error``, ``counts``, ``health``), and nothing else.
     """
-    from tank_slosh_ros.bag import outputs
+    from tank_slosh_ros.bag import outputs, plotting
     from tank_slosh_ros.bag.typestore import load_typestore, shared_typestore
 
     options = options or ReplayOptions()
@@ -401,9 +409,10 @@ def replay_bag(path: str | Path, config: Config, out_dir: str | Path,
         try:
             with InputBag(path, typestore=store, inputs=options.inputs) as bag:
                 with outputs.ResultBag(tmp / f'{name}_result', bag, config) as result:
-                    replay = run_estimator(config, bag, on_status=result.write_status,
-                                           copy=result, progress=options.progress,
-                                           estimator=estimator)
+                    replay = run_estimator(
+                        config, bag, on_status=result.write_status, copy=result,
+                        progress=options.progress, estimator=estimator,
+                        on_estimate=plotting.import_in_background if options.plots else None)
                     result.write_outputs(replay)
                 replay.skipped = dict(result.skipped)
         except NoEstimatesError as exc:
