@@ -260,8 +260,10 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
     stamps = np.array([s.sec * 1_000_000_000 + s.nanosec for _, s in heads])
     assert set(counts) == {'/rollover/status', '/rollover/ltr', '/rollover/ttr',
                            '/rollover/state', '/slosh/wrench'}
+    # every IMU sample played and answered, the last one too (the player lingers after it:
+    # playback.player.LINGER)
     assert counts['/slosh/wrench'] == counts['/rollover/ltr'] == counts['/rollover/ttr'] \
-        == counts['/rollover/state'] > 0
+        == counts['/rollover/state'] == len(samples)
     # logged on the drive's clock: each wrench at its receive time less the median latency,
     # so log - stamp has median 0 (a wall-clock log would be years off, a wrong drive origin
     # seconds), in receive order.  How far single messages stray from the median is the live
@@ -276,13 +278,6 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
 def test_demo_short_drive_end_to_end(tmp_path: Path):
     run, out, domain = _run_demo(tmp_path, *SHORT, timeout=180)
     _check_demo(run, out, domain)
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([out / 'drive']) as reader:
-        imu = next(c.msgcount for c in reader.connections if c.topic == '/imu/data')
-    with AnyReader([out / 'result']) as reader:
-        wrench = next(c.msgcount for c in reader.connections if c.topic == '/slosh/wrench')
-    assert wrench == imu  # every IMU sample played and answered
 
 
 def test_demo_ordinary_drive_raises_nothing(tmp_path: Path):

@@ -37,6 +37,15 @@ _READ_AHEAD = 2000
 """Events read ahead of the publishing loop (bag reading and MCAP chunk decompression happen
 in a thread, off the timing path)."""
 
+LINGER = 0.25
+"""How long the publishers stay after the last message while a subscriber is matched, s.
+
+A best-effort subscription (the monitor's sensor-data inputs) sends no acknowledgement to wait
+for, and the last message of a player that ended at once was sometimes lost to it: the demo's
+monitor answered 1662 of the drive's 1663 IMU samples in 3 of 12 runs, all 1663 in each of the
+runs with this linger.
+"""
+
 
 class _ReadAhead:
     """Iterate ``items`` in a background thread through a bounded queue.
@@ -339,12 +348,19 @@ class Player:
             stats.published[source.plans[i].topic] += counts[i]
 
     def _flush(self, timeout: float = 1.0) -> None:
-        """Wait (up to ``timeout`` s) until reliable subscribers acknowledged everything."""
+        """Wait (up to ``timeout`` s) until reliable subscribers acknowledged everything.
+
+        Then, while any subscriber is matched, ``LINGER`` s more for the best-effort ones.
+        """
         from rclpy.duration import Duration
 
+        matched = False
         for index, pub in self._publishers.items():
             if self.source.plans[index].reliable:
                 pub.wait_for_all_acked(Duration(nanoseconds=round(timeout * 1e9)))
+            matched = matched or pub.get_subscription_count() > 0
+        if matched:
+            time.sleep(LINGER)
 
     def close(self) -> None:
         """Destroy the node and its publishers."""
