@@ -43,7 +43,7 @@ LINGER = 0.25
 A best-effort subscription (the monitor's sensor-data inputs) sends no acknowledgement to wait
 for, and the last message of a player that ended at once was sometimes lost to it: the demo's
 monitor answered 1662 of the drive's 1663 IMU samples in 3 of 12 runs, all 1663 in each of the
-runs with this linger.
+18 runs with this linger.
 """
 
 
