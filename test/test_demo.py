@@ -128,7 +128,7 @@ def _wrench_bytes(stamp_ns: int) -> bytes:
 def test_a_level_change_is_placed_at_its_sample_not_its_arrival():
     # Outputs of 200 Hz samples arrive 2 ms after their stamps (on a receive clock 1e9 s off
     # the stamps'); the WARN raised at the sample 1.700 s into the drive arrives 160 ms late,
-    # as a CPU-starved listener once took it.  It is placed at 1.700 s, its delivery reported.
+    # as in one run on a loaded host.  It is placed at 1.700 s, its delivery reported.
     origin, base, latency = 1_704_067_200_000_000_000, 10**18, 2_000_000
     stamps = [origin + k * 5_000_000 for k in range(400)]
     received = [Received('/slosh/wrench', s - base + latency, _wrench_bytes(s)) for s in stamps]

@@ -9,11 +9,10 @@ too, so it lines up with the input bag in Foxglove or PlotJuggler.
 
 A level change is placed at the stamp its status carries (``StatusChange.stamp_ns``): the
 sample at which the monitor raised it, so that a lead time is the estimator's, the same in
-every run of the same drive, and not how long a busy host took to deliver it (a CPU-starved
-listener once placed the first warning 160 ms late by its receive time, where the same drive's
-replay and every other run put it on its sample).  The delivery is reported
-beside it: ``Alert.delay``, how much later than the wrench's median latency the status
-arrived.
+every run of the same drive, and not how long a busy host took to deliver it (one run on a
+loaded host placed the first warning 160 ms late by its receive time, where the same drive's
+replay and every other run put it on its sample).  The delivery is reported beside it:
+``Alert.delay``, how much later than the wrench's median latency the status arrived.
 """
 
 from __future__ import annotations
