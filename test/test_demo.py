@@ -249,6 +249,10 @@ def _check_demo(run: subprocess.CompletedProcess, out: Path, domain: int) -> Non
     # 0.5 s before the truth's wheel lift, over real topics between processes
     assert raised and raised[0] <= first_lift - 0.5, run.stdout
     assert 'first warning' in run.stdout and 'before the first wheel lift' in run.stdout
+    # the delivery of the warnings' statuses is reported beside them (no "-0.0")
+    delivery = re.search(r"^  delivery: +the warnings' statuses came ([+-][\d.]+) to "
+                         r"([+-][\d.]+) ms off", run.stdout, re.MULTILINE)
+    assert delivery and '-0.0' not in delivery.groups(), run.stdout
     assert 'no rollover' in run.stdout  # a near-rollover: the wheels come back down
 
     with AnyReader([out / 'result']) as reader:

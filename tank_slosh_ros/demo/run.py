@@ -142,10 +142,10 @@ def _summary(scenario: Scenario, truth: Truth, est: Estimated, found: list[Alert
         lead = (f'{a.lead:.3f} s before the wheel lift at {a.start + a.lead:.3f} s ({a.lift})'
                 if math.isfinite(a.lead) else 'no wheel lift follows')
         lines.append(f'  {a.level:<5} from {a.start:.3f} s to {until}: {lead}')
-    delays = [a.delay for a in found if math.isfinite(a.delay)]
-    if delays:
-        lines.append(f'  delivery:  the warnings\' statuses came {1e3 * min(delays):+.1f} to '
-                     f'{1e3 * max(delays):+.1f} ms off the outputs\' median latency (the times '
+    delays = [round(1e3 * a.delay, 1) + 0.0 for a in found if math.isfinite(a.delay)]  # ms
+    if delays:   # (+ 0.0: a -0.04 ms prints as +0.0, not -0.0)
+        lines.append(f'  delivery:  the warnings\' statuses came {min(delays):+.1f} to '
+                     f'{max(delays):+.1f} ms off the outputs\' median latency (the times '
                      f'above are the samples they were raised at)')
     if first_lift is not None:
         before = [a for a in found if a.start <= first_lift[0]]
