@@ -21,6 +21,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from test_bag_helpers import CONFIG, synth_bag
 
 from tank_slosh_ros.bag import mcap_chunks, topics
+from tank_slosh_ros.bag import reader as reader_module
 from tank_slosh_ros.bag.cdr import StampedDoublesEncoder, encode_float64, encode_float64_many
 from tank_slosh_ros.bag.mcap_chunks import Chunk, message_records
 from tank_slosh_ros.bag.typestore import BagError
@@ -56,13 +57,45 @@ def _records(path):
 
 @pytest.fixture(scope='module')
 def both_paths(drive, tmp_path_factory):
-    """The drive replayed with its chunks copied and, forced, message by message."""
+    """The drive replayed with its chunks copied and, forced, message by message.
+
+    Message by message with every input decoded on its own, as a bag of another storage
+    whose types this package has no block decoder for (``InputBag._block_readers`` empty).
+    """
     out = tmp_path_factory.mktemp('paths')
     fast = _replay(drive, out / 'chunks')
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(mcap_chunks, 'indexed_mcap', lambda reader: None)
+        mp.setattr(reader_module.InputBag, '_block_readers', lambda self: {})
         slow = _replay(drive, out / 'messages')
     return fast, slow
+
+
+def test_batches_of_messages_give_what_single_messages_give(drive, both_paths, tmp_path):
+    # A bag without chunks (sqlite3, a non-indexed MCAP) is decoded BATCH messages at a time:
+    # here 500 (the drive has several thousand: many batches and a short last one).  The
+    # table, summary and result bag are those of the message-by-message path, to the byte.
+    _, slow = both_paths
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mcap_chunks, 'indexed_mcap', lambda reader: None)
+        mp.setattr(reader_module, 'BATCH', 500)
+        batched = _replay(drive, tmp_path / 'batches')
+    with AnyReader([drive]) as reader:
+        assert sum(c.msgcount for c in reader.connections) > 4 * 500
+    for name in ('table.csv', 'summary.json'):
+        assert (batched / name).read_bytes() == (slow / name).read_bytes(), name
+    assert _records(_result_file(batched)) == _records(_result_file(slow))
+
+
+def test_rows_of_several_lengths_are_decoded_a_length_at_a_time():
+    raws = [b'ab', b'xyz', b'cd', b'uvw', b'ef']
+
+    def read(rows):
+        if rows.shape[1] == 3:
+            return None                        # declined: these stay serialised
+        return [(bytes(r).decode(),) for r in rows]
+
+    assert reader_module._decoded_rows(raws, read) == [('ab',), None, ('cd',), None, ('ef',)]
 
 
 def test_chunk_copy_gives_the_messages_and_table_of_the_message_path(both_paths):
