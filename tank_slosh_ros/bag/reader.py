@@ -14,7 +14,7 @@ they have.  AnyReader yields log (receive) order, so ``InputBag.events`` sorts.
 Decoding: the inputs of the standard layouts (``cdr``) are decoded a block at a time, the
 messages of one topic and one length as rows of one array: an indexed MCAP bag a chunk at a
 time (``mcap_chunks``), any other bag ``BATCH`` messages at a time (``_batches``: a 600 s
-sqlite3 drive's reading took 0.66 s instead of 1.31 s, its whole replay 0.93 x the time).
+sqlite3 drive's reading took 0.66 s instead of 1.31 s, its whole replay 0.90 x the time).
 """
 
 from __future__ import annotations
@@ -544,22 +544,12 @@ def _decoded(chunk: Chunk, at: np.ndarray, read: Callable[[np.ndarray], list[tup
 
     A block ``read`` declines stays serialised (decoded one by one).
     """
-    out: list[bytes | tuple] = [b''] * len(at)
-    start = chunk.offset[at] + mcap_chunks.DATA_OFFSET
-    length = chunk.size[at] - mcap_chunks.DATA_OFFSET
+    start = (chunk.offset[at] + mcap_chunks.DATA_OFFSET).tolist()
+    end = (chunk.offset[at] + chunk.size[at]).tolist()
     body = chunk.body
-    for size in np.unique(length).tolist():
-        rows = np.flatnonzero(length == size)
-        # One slice a message joined: 4-5 times as fast as numpy's gather by an index array.
-        block = b''.join([body[a:a + size] for a in start[rows].tolist()])
-        items = read(np.frombuffer(block, dtype=np.uint8).reshape(len(rows), size))
-        if items is None:
-            for k in rows.tolist():
-                out[k] = chunk.data(int(at[k]))
-            continue
-        for k, item in zip(rows.tolist(), items, strict=True):
-            out[k] = item
-    return out
+    raws = [body[a:b] for a, b in zip(start, end, strict=True)]    # each as chunk.data gives
+    return [raw if item is None else item
+            for raw, item in zip(raws, _decoded_rows(raws, read), strict=True)]
 
 
 BATCH = 4096
@@ -599,6 +589,7 @@ def _decoded_rows(raws: Sequence[bytes], read: Callable[[np.ndarray], list[tuple
     lengths = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
     for size in np.unique(lengths).tolist():
         rows = np.flatnonzero(lengths == size).tolist()
+        # One slice a message joined: 4-5 times as fast as numpy's gather by an index array.
         block = b''.join([raws[k] for k in rows])
         items = read(np.frombuffer(block, dtype=np.uint8).reshape(len(rows), size))
         if items is not None:
