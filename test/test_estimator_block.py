@@ -33,6 +33,7 @@ from tank_slosh_ros.bag.typestore import shared_typestore
 from tank_slosh_ros.config import load_config
 from tank_slosh_ros.estimator import Estimator, Level
 from tank_slosh_ros.estimator.block import ImuBlock
+from tank_slosh_ros.estimator.inputs import ScalarInput
 
 PERIOD = 0.1
 """The status clock of the replay (``node.status_rate`` 10 Hz), s."""
@@ -193,6 +194,49 @@ def test_a_hard_drive_with_every_bad_input_agrees_to_the_bit(hard_drive):
     assert len(set(result.table['fill_0'].tolist())) == 3
 
 
+def _watched(writes):
+    """``ScalarInput`` that records every attribute written into ``writes``."""
+    class Watched(ScalarInput):
+        def __setattr__(self, name, value):
+            writes.append(name)
+            super().__setattr__(name, value)
+
+    return Watched
+
+
+def test_a_block_neither_reads_nor_changes_the_held_steering_and_speed(short_drive):
+    """``update_imu_block`` takes each sample's steering and speed from the block alone, its
+    samples in Python (the first, rejections) too: the estimator's own, here wild and
+    changed on purpose, are neither used nor written (not even put back as they were)."""
+    config = load_config(CONFIG)
+    events = list(short_drive)
+    k = _imu(events)[300]
+    events[k] = events[k]._replace(value=events[k].value._replace(frame_id='elsewhere'))
+    outs = []
+    for wild in (False, True):
+        est, block = Estimator(config), ImuBlock()
+        for event in events:
+            if event.kind == IMU:
+                block.add(event.value, est.held_inputs())
+            elif event.kind == STEERING:
+                est.update_steering(event.stamp, event.value)
+            else:
+                est.update_speed(event.stamp, event.value)
+        if wild:
+            est.update_steering(events[-1].stamp + 0.001, -0.5)
+            est.update_speed(events[-1].stamp + 0.001, 40.0)
+        held = est.held_inputs()
+        writes = []
+        for holder in (est.speed, est.steering):
+            holder.__class__ = _watched(writes)
+        result = est.update_imu_block(block)
+        assert writes == [] and est.held_inputs() == held
+        outs.append(repr((result.rows.tolist(), result.changes, est.health()['imu'],
+                          est.health()['model'])))
+    assert outs[0] == outs[1]
+    assert 'wrong_frame' in outs[0] and "'predictions': 0" not in outs[0]
+
+
 def test_a_clean_drive_agrees_and_runs_in_the_compiled_loop(hard_drive, monitor_calls):
     config = load_config(CONFIG)
     result, changes = _compare(config, hard_drive)
@@ -207,15 +251,15 @@ def test_a_clean_drive_agrees_and_runs_in_the_compiled_loop(hard_drive, monitor_
 
 @pytest.fixture
 def monitor_calls(monkeypatch):
-    """How often ``Estimator.update_imu`` runs inside ``update_imu_block`` (and outside)."""
+    """How often ``update_imu``'s Python runs inside ``update_imu_block``."""
     calls = {'block': 0}
-    inner = Estimator.update_imu
+    inner = Estimator._update_imu
     block = Estimator.update_imu_block
     depth = [0]
 
-    def update_imu(self, sample, **kwargs):
+    def update_imu(self, sample, held, present):
         calls['block'] += depth[0]
-        return inner(self, sample, **kwargs)
+        return inner(self, sample, held, present)
 
     def update_imu_block(self, *args):
         depth[0] += 1
@@ -224,7 +268,7 @@ def monitor_calls(monkeypatch):
         finally:
             depth[0] -= 1
 
-    monkeypatch.setattr(Estimator, 'update_imu', update_imu)
+    monkeypatch.setattr(Estimator, '_update_imu', update_imu)
     monkeypatch.setattr(Estimator, 'update_imu_block', update_imu_block)
     return calls
 
@@ -300,16 +344,16 @@ def test_a_prediction_that_raises_is_taken_again_by_update_imu(short_drive):
 def test_a_state_gone_non_finite_restarts_alike(short_drive, monkeypatch):
     """The liquid's state poisoned after the first sample (as a defect in a kernel would): the
     next sample, the compiled loop's, restarts the estimator as ``update_imu`` does."""
-    inner = Estimator.update_imu
+    inner = Estimator._update_imu     # update_imu's, and the block's samples in Python
 
-    def poisoned(self, sample, **kwargs):
-        out = inner(self, sample, **kwargs)
+    def poisoned(self, sample, held, present):
+        out = inner(self, sample, held, present)
         if self._accepted == 1 and not getattr(self, '_poisoned', False):
             self._poisoned = True
             self.liquid.states[:] = math.nan
         return out
 
-    monkeypatch.setattr(Estimator, 'update_imu', poisoned)
+    monkeypatch.setattr(Estimator, '_update_imu', poisoned)
     config = load_config(CONFIG)
     est, rows, _, changes = _per_sample(config, short_drive)
     # (the replay refuses such a drive, so the block is fed here as the replay feeds it)

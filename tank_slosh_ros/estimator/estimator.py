@@ -344,6 +344,16 @@ class Estimator:
                 that a prediction (~0.3 ms, at 10 Hz) does not delay them.  Not called for a
                 rejected sample; what it raises propagates.
         """
+        return self._update_imu(sample, self.held_inputs(), present)
+
+    def _update_imu(self, sample: ImuSample, held: Held,
+                    present: Callable[[Sequence[float], float], None] | None
+                    ) -> EstimatorOutput | None:
+        """``update_imu`` with the steering and speed ``held`` (``held_inputs``).
+
+        It reads no other steering or speed: ``update_imu_block`` runs it with each sample's
+        own (``_python_sample``), and leaves the estimator's holders alone.
+        """
         self._received += 1
         stamp = sample.stamp
         if not (type(stamp) is float and 0.0 < stamp < math.inf) and (
@@ -415,10 +425,10 @@ class Estimator:
                 quat = (qx, qy, qz, qw, 1.0)
             except (TypeError, ValueError):
                 unreadable = True
-        speed_ok = self.speed.fresh(stamp)
-        fresh = speed_ok and self.steering.fresh(stamp)
-        speed = self.speed.value if speed_ok else 0.0
-        accel = self.speed.rate if speed_ok else 0.0
+        speed_ok = self.speed.fresh(stamp, held[0])
+        fresh = speed_ok and self.steering.fresh(stamp, held[3])
+        speed = held[1] if speed_ok else 0.0
+        accel = held[2] if speed_ok else 0.0
         self._inp[:] = (ax, ay, az, gx, gy, gz, *quat, stamp, dt, float(first), speed, accel)
         # Steps 1-4 of the module docstring in one compiled call (_kernels.imu_step).
         flags = _kernels.imu_step(*self._kargs)
@@ -459,7 +469,7 @@ class Estimator:
         cg = vals[7 + ng:]
         st = self._st
         if fresh and speed >= MIN_SPEED:
-            self.observer.update(dt, steer=self.steering.value, speed=speed,
+            self.observer.update(dt, steer=held[4], speed=speed,
                                  yaw_rate=float(st[_kernels.ST_W + 2]),
                                  lateral=aux[_kernels.AUX_IMU_LATERAL],
                                  yaw_accel=float(st[_kernels.ST_RD + 1]))
@@ -467,7 +477,7 @@ class Estimator:
             self.observer.reset()
         ltr_smooth = aux[_kernels.AUX_LTR_LP]
         lateral = aux[_kernels.AUX_LATERAL_LP]
-        peak, ttr = self._prediction(stamp, fresh, speed, accel, ltr_smooth, roll,
+        peak, ttr = self._prediction(stamp, fresh, speed, accel, held[4], ltr_smooth, roll,
                                      float(st[_kernels.ST_W]), lateral)
         level, changed = self.warning.update(
             stamp, ltr=ltr_smooth, peak_ltr=peak, ttr=ttr,
@@ -476,7 +486,7 @@ class Estimator:
             disagrees=fresh and self.observer.disagrees)
         reason = self.warning.reason
         if not fresh:
-            reason += '; IMU only: ' + self._missing(stamp) + ', no prediction'
+            reason += '; IMU only: ' + self._missing(stamp, held) + ', no prediction'
         out = EstimatorOutput(
             stamp=float(stamp), force=tuple(vals[0:3]), moment=tuple(vals[3:6]), ltr=ltr,
             ttr=ttr, predicted_peak_ltr=peak, roll=roll,
@@ -515,8 +525,8 @@ class Estimator:
         """``check_stale`` at each tick and ``update_imu`` at each sample of ``block``, in order.
 
         The same outputs and the same state after it as those calls, sample by sample, with
-        the steering and speed each sample was added with (``block`` module docstring); the
-        estimator's own steering and speed are left as they were.
+        the steering and speed each sample was added with (``block`` module docstring).  The
+        estimator's own steering and speed are neither read nor written (``_update_imu``).
 
         Args:
             block: The samples, their held inputs and ticks.
@@ -563,19 +573,11 @@ class Estimator:
     def _python_sample(self, block: ImuBlock, k: int, rows: np.ndarray, accepted: np.ndarray,
                        changes: list[tuple[int, EstimatorOutput]]) -> None:
         """Sample ``k`` of ``block`` and its ticks through ``check_stale`` and ``update_imu``."""
-        held = block.held[k]
-        saved = self.speed.snapshot(), self.steering.snapshot()
-        self.speed.restore(held[0:3])
-        self.steering.restore(held[3:6])
-        try:
-            for now in block.ticks(k):
-                stale = self.check_stale(now)
-                if stale is not None:
-                    changes.append((k, stale))
-            out = self.update_imu(block.samples[k])
-        finally:
-            self.speed.restore(saved[0])
-            self.steering.restore(saved[1])
+        for now in block.ticks(k):
+            stale = self.check_stale(now)
+            if stale is not None:
+                changes.append((k, stale))
+        out = self._update_imu(block.samples[k], block.held[k], None)
         if out is None:
             return
         rows[k, :_block.ROW_IMU_ONLY + 1] = (
@@ -729,9 +731,13 @@ class Estimator:
             liquid_cg=tuple(zip(cg[0::2], cg[1::2], strict=True)),
             free_surface_angle=tuple(ext[ng + 2 * nc:]), ltr_groups=tuple(ext[:ng]))
 
-    def _prediction(self, stamp: float, fresh: bool, speed: float, accel: float, ltr: float,
-                    roll: float, roll_rate: float, lateral: float) -> tuple[float, float]:
-        """``(peak |LTR|, TTR)`` now: a new prediction when due, else the last one aged."""
+    def _prediction(self, stamp: float, fresh: bool, speed: float, accel: float,
+                    road_wheel_angle: float, ltr: float, roll: float, roll_rate: float,
+                    lateral: float) -> tuple[float, float]:
+        """``(peak |LTR|, TTR)`` now: a new prediction when due, else the last one aged.
+
+        ``road_wheel_angle`` (rad, +left) is the steering held, before the observer's gain.
+        """
         if not fresh:
             self._was_imu_only = True
             self._peak, self._ttr, self._pred_stamp = math.nan, math.inf, math.nan
@@ -748,7 +754,7 @@ class Estimator:
             raw = ltr - self.predictor.steady_ltr(lateral)
             self._offset = self._offset + dt / (_OFFSET_TAU + dt) * (raw - self._offset) \
                 if 0.0 < dt <= 2.0 * self.predictor.period + self._timeout else 0.0
-            steer = self.steering.value * self.observer.steering_gain
+            steer = road_wheel_angle * self.observer.steering_gain
             try:
                 peak, ttr = self.predictor.predict(
                     stamp, steer=steer, speed=speed, accel=accel, ltr=ltr, roll=roll,
