@@ -329,16 +329,16 @@ def test_issue12_a_drive_whose_state_went_non_finite_fails(tmp_path, capsys, mon
 
     bag = tmp_path / 'drive'
     write_drive(bag, duration=5.0, rate=100.0)
-    update = Estimator.update_imu
+    update = Estimator._update_imu      # update_imu's body, which the block's first sample takes
 
-    def poisoned(self, sample):
-        out = update(self, sample)
+    def poisoned(self, sample, held, present):
+        out = update(self, sample, held, present)
         if self._accepted == 1 and not getattr(self, '_poisoned', False):
             self._poisoned = True       # (each estimator once: the warm-up's too)
             self._st[:] = math.nan
         return out
 
-    monkeypatch.setattr(Estimator, 'update_imu', poisoned)
+    monkeypatch.setattr(Estimator, '_update_imu', poisoned)
     out = tmp_path / 'o'
     assert main(['replay', str(bag), '--config', str(CONFIG), '--out', str(out),
                  '--no-plots']) == 2
