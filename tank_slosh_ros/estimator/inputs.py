@@ -122,12 +122,8 @@ class ScalarInput(_Holder):
         return f'{self.value:.4g} {self.unit}'
 
     def snapshot(self) -> tuple[float, float, float]:
-        """``(stamp s, value, rate per s)`` as held now (``restore`` puts it back)."""
+        """``(stamp s, value, rate per s)`` as held now."""
         return self.stamp, self.value, self.rate
-
-    def restore(self, held: Sequence[float]) -> None:
-        """Hold ``(stamp, value, rate)`` from ``snapshot`` again (the counters stay)."""
-        self.stamp, self.value, self.rate = float(held[0]), float(held[1]), float(held[2])
 
 
 class FillInput(_Holder):
